@@ -1,0 +1,61 @@
+"""The analytic plants ``paper`` and ``lagrange``: the ODEs of :mod:`unicycle_xval.dynamics`, integrated exactly
+enough to be the reference (classic RK4 on fixed sub-steps of each control interval).
+
+Why not ``scipy.integrate.solve_ivp``: the torque is piecewise constant, so every control interval is its own
+initial-value problem, and solve_ivp's set-up per call costs about 100x a fixed RK4 sub-step here. The tests check
+this integrator against ``solve_ivp`` (DOP853, rtol 1e-12) on the same piecewise-constant torque.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ..dynamics import Actuation, AnalyticModel, ModelKind
+from ..params import Params
+from ..plant import Observation, Plant
+
+
+class AnalyticPlant(Plant):
+    """Integrates one :class:`AnalyticModel` with RK4, ``substeps`` steps per control interval."""
+
+    diagnostic_names = ()
+
+    def __init__(self, params: Params, *, kind: ModelKind = "lagrange", substeps: int = 8) -> None:
+        super().__init__(params)
+        if isinstance(substeps, bool) or not isinstance(substeps, int) or substeps < 1:
+            raise ValueError(f"substeps: must be a whole number >= 1, got {substeps!r}")
+        self.name = kind
+        self.model = AnalyticModel(params.plant, kind)
+        self.substeps = substeps
+        self._h = params.controller.dt / substeps
+        self._y = (0.0, 0.0, 0.0, 0.0)
+        self._motor = False
+        self._clamped = False
+
+    def reset(self, state: np.ndarray, *, clamped: bool, actuation: Actuation) -> None:
+        AnalyticModel.generalized_force(0.0, actuation)  # validates the name
+        th, ph, thd, phd = (float(v) for v in state)
+        if clamped:
+            th, thd = 0.0, 0.0
+        self._y = (th, ph, thd, phd)
+        self._motor = actuation == "motor"
+        self._clamped = clamped
+
+    def advance(self, tau: float) -> None:
+        acc, motor, clamped, h = self.model._acc, self._motor, self._clamped, self._h
+        th, ph, thd, phd = self._y
+        for _ in range(self.substeps):
+            a1, b1 = acc(ph, thd, phd, tau, motor, clamped)
+            a2, b2 = acc(ph + 0.5 * h * phd, thd + 0.5 * h * a1, phd + 0.5 * h * b1, tau, motor, clamped)
+            a3, b3 = acc(ph + 0.5 * h * (phd + 0.5 * h * b1), thd + 0.5 * h * a2, phd + 0.5 * h * b2,
+                         tau, motor, clamped)
+            a4, b4 = acc(ph + h * (phd + 0.5 * h * b2), thd + h * a3, phd + h * b3, tau, motor, clamped)
+            th += h / 6.0 * (thd + 2 * (thd + 0.5 * h * a1) + 2 * (thd + 0.5 * h * a2) + (thd + h * a3))
+            ph += h / 6.0 * (phd + 2 * (phd + 0.5 * h * b1) + 2 * (phd + 0.5 * h * b2) + (phd + h * b3))
+            thd += h / 6.0 * (a1 + 2 * a2 + 2 * a3 + a4)
+            phd += h / 6.0 * (b1 + 2 * b2 + 2 * b3 + b4)
+        self._y = (th, ph, thd, phd)
+
+    def observe(self) -> Observation:
+        state = np.array(self._y)
+        return Observation(state=state, x=self.params.plant.rw * state[0], diagnostics={})

@@ -1,0 +1,64 @@
+"""The plant contract: what every simulator implements so that one closed loop can drive it.
+
+A simulator is a subclass of :class:`Plant`. Whoever writes a new one implements, in this order:
+
+1. ``__init__(self, params, **options)``: build the model from ``params`` (a :class:`~unicycle_xval.params.Params`)
+   and nothing else: no plant numbers baked into code. Reject bad options with ``ValueError`` naming the option.
+   The control interval is ``params.controller.dt``; an engine whose step does not divide it raises here.
+2. ``reset(state, *, clamped, actuation)``: place the plant at ``state = (theta, phi, theta_dot, phi_dot)`` in the
+   suite's coordinates (``phi`` frame pitch from upward vertical, positive anticlockwise and towards +x;
+   ``theta`` the wheel's absolute angle, rolling gives ``x = rw theta``). ``clamped`` pins the wheel (Section 7.1
+   rig); ``actuation`` is ``"paper"`` (torque on the frame only) or ``"motor"`` (frame +tau, wheel -tau).
+3. ``advance(tau)``: integrate one control interval with the motor torque ``tau`` [N m] held constant, applying
+   the viscous friction of Table 1 on the absolute rates. Nothing else: the loop senses before and after.
+4. ``observe()``: an :class:`Observation` of the state now, the axle position ``x`` [m] and engine diagnostics
+   (floats named in ``diagnostic_names``, e.g. ``slip_m`` = x - rw theta for contact rolling).
+
+The loop calls ``reset`` once, then ``observe`` / (controller) / ``advance`` per sample: sense, compute, act, step.
+"""
+
+from __future__ import annotations
+
+from abc import ABC, abstractmethod
+from typing import Mapping, NamedTuple
+
+import numpy as np
+
+from .dynamics import Actuation
+from .params import Params
+
+
+class Observation(NamedTuple):
+    state: np.ndarray  # (theta, phi, theta_dot, phi_dot)
+    x: float  # axle position [m]
+    diagnostics: Mapping[str, float]
+
+
+class Plant(ABC):
+    """Base class of every simulator (see the module docstring for the contract)."""
+
+    #: the registry name, set by each subclass
+    name: str = ""
+    #: keys of ``Observation.diagnostics``, fixed for the simulator
+    diagnostic_names: tuple[str, ...] = ()
+
+    def __init__(self, params: Params) -> None:
+        self.params = params
+
+    @abstractmethod
+    def reset(self, state: np.ndarray, *, clamped: bool, actuation: Actuation) -> None: ...
+
+    @abstractmethod
+    def advance(self, tau: float) -> None: ...
+
+    @abstractmethod
+    def observe(self) -> Observation: ...
+
+    def close(self) -> None:
+        """Release engine resources (e.g. a physics server); safe to call twice."""
+
+    def __enter__(self) -> "Plant":
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
