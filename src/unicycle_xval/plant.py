@@ -13,6 +13,10 @@ A simulator is a subclass of :class:`Plant`. Whoever writes a new one implements
    the viscous friction of Table 1 on the absolute rates. Nothing else: the loop senses before and after.
 4. ``observe()``: an :class:`Observation` of the state now, the axle position ``x`` [m] and engine diagnostics
    (floats named in ``diagnostic_names``, e.g. ``slip_m`` = x - rw theta for contact rolling).
+5. Optional, for the term-by-term diagnosis of a discrepancy: ``terms(state)`` returns the engine's own
+   :class:`DynamicsTerms` (M, C, G of ``M q_ddot + C + G + D = Q``) for the free-rolling wheel, projected onto
+   ``(theta, phi)``; an engine with no mass-matrix API returns ``None`` and may implement
+   ``accelerations(state, tau, actuation=...)`` instead (q_ddot of the free-rolling wheel, friction included).
 
 The loop calls ``reset`` once, then ``observe`` / (controller) / ``advance`` per sample: sense, compute, act, step.
 """
@@ -34,6 +38,12 @@ class Observation(NamedTuple):
     diagnostics: Mapping[str, float]
 
 
+class DynamicsTerms(NamedTuple):
+    M: np.ndarray  # mass matrix, 2x2 [kg m^2]
+    C: np.ndarray  # velocity-dependent bias, (2,) [N m]
+    G: np.ndarray  # gravity, (2,) [N m]
+
+
 class Plant(ABC):
     """Base class of every simulator (see the module docstring for the contract)."""
 
@@ -53,6 +63,14 @@ class Plant(ABC):
 
     @abstractmethod
     def observe(self) -> Observation: ...
+
+    def terms(self, state: np.ndarray) -> DynamicsTerms | None:
+        """The engine's M, C, G at ``state`` in (theta, phi), free-rolling wheel; None if not exposed."""
+        return None
+
+    def accelerations(self, state: np.ndarray, tau: float, *, actuation: Actuation) -> np.ndarray | None:
+        """The engine's q_ddot at ``state`` under ``tau`` (free-rolling wheel); None if not exposed."""
+        return None
 
     def close(self) -> None:
         """Release engine resources (e.g. a physics server); safe to call twice."""

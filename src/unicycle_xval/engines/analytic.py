@@ -12,7 +12,7 @@ import numpy as np
 
 from ..dynamics import Actuation, AnalyticModel, ModelKind
 from ..params import Params
-from ..plant import Observation, Plant
+from ..plant import DynamicsTerms, Observation, Plant
 
 
 class AnalyticPlant(Plant):
@@ -59,3 +59,10 @@ class AnalyticPlant(Plant):
     def observe(self) -> Observation:
         state = np.array(self._y)
         return Observation(state=state, x=self.params.plant.rw * state[0], diagnostics={})
+
+    def terms(self, state: np.ndarray) -> DynamicsTerms:
+        q, qd = state[:2], state[2:4]
+        return DynamicsTerms(self.model.mass_matrix(q), self.model.bias(q, qd), self.model.gravity(q))
+
+    def accelerations(self, state: np.ndarray, tau: float, *, actuation: Actuation) -> np.ndarray:
+        return self.model.accelerations(state[:2], state[2:4], tau, actuation=actuation)

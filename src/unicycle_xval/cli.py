@@ -1,0 +1,109 @@
+"""``scripts/compare.py``: run scenarios x simulators against a reference and write the report.
+
+Exit codes (SPEC section 5): 0 when every verdict is as the tolerance file expects, 1 when an unexpected
+discrepancy or failure is found, 2 on bad input, with one line naming the offending thing.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+from typing import Sequence
+
+from .compare import Comparison, ToleranceError, compare, load_tolerances
+from .outputs import OutputError, write_outputs
+from .params import ParameterError, Params, load_params
+from .scenarios import SCENARIOS
+from .simulators import SIMULATORS
+
+
+class BadInput(Exception):
+    """Bad command-line input: reported as one line, exit code 2."""
+
+
+class _Parser(argparse.ArgumentParser):
+    def error(self, message: str) -> None:  # one line, no usage dump
+        raise BadInput(message)
+
+
+def _parser() -> argparse.ArgumentParser:
+    p = _Parser(prog="compare.py", description=__doc__.split("\n\n")[0])
+    p.add_argument("--scenario", action="append", metavar="NAME",
+                   help=f"scenario to run (repeatable; default: all): {', '.join(SCENARIOS)}")
+    p.add_argument("--simulator", action="append", metavar="NAME",
+                   help=f"simulator to run (repeatable; default: all): {', '.join(SIMULATORS)}")
+    p.add_argument("--reference", default="lagrange", metavar="NAME", help="reference simulator (default: lagrange)")
+    p.add_argument("--params", metavar="FILE.toml", help="parameter file (TOML) over Table 1 / Table 3")
+    p.add_argument("--simulator-params", action="append", default=[], metavar="NAME=FILE.toml",
+                   help="give one simulator its own parameter file while the reference keeps --params "
+                        "(a deliberate modelling error or a sensitivity study); repeatable")
+    p.add_argument("--tolerances", metavar="FILE.toml", help="tolerance file (default: the packaged one)")
+    p.add_argument("--out", default="reports/latest", metavar="DIR", help="output folder (default: reports/latest)")
+    p.add_argument("--quiet", action="store_true", help="no progress lines")
+    return p
+
+
+def _check_names(kind: str, names: Sequence[str], valid: Sequence[str]) -> list[str]:
+    for name in names:
+        if name not in valid:
+            raise BadInput(f"--{kind}: unknown {kind} {name!r} (expected one of: {', '.join(valid)})")
+    return list(dict.fromkeys(names))  # keep order, drop repeats
+
+
+def parse(argv: Sequence[str] | None) -> tuple[argparse.Namespace, Params, dict[str, Params]]:
+    args = _parser().parse_args(argv)
+    args.scenario = _check_names("scenario", args.scenario or list(SCENARIOS), list(SCENARIOS))
+    args.simulator = _check_names("simulator", args.simulator or list(SIMULATORS), list(SIMULATORS))
+    _check_names("reference", [args.reference], list(SIMULATORS))
+    params = load_params(args.params)
+    sim_params: dict[str, Params] = {}
+    for item in args.simulator_params:
+        name, sep, path = item.partition("=")
+        if not sep or not path:
+            raise BadInput(f"--simulator-params: expected NAME=FILE.toml, got {item!r}")
+        _check_names("simulator", [name], list(SIMULATORS))
+        if name not in args.simulator:
+            raise BadInput(f"--simulator-params: {name!r} is not among the simulators being run")
+        sim_params[name] = load_params(path)
+    return args, params, sim_params
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    try:
+        args, params, sim_params = parse(argv)
+        tolerances = load_tolerances(args.tolerances)
+        for sim in args.simulator:
+            tolerances.for_simulator(sim)
+    except (BadInput, ParameterError, ToleranceError) as exc:
+        print(f"compare.py: error: {exc}", file=sys.stderr)
+        return 2
+
+    total = len(args.scenario) * len(args.simulator)
+    count = 0
+
+    def progress(what: str) -> None:
+        nonlocal count
+        count += 1
+        if not args.quiet:
+            print(f"[{count}/{total}] {what}", file=sys.stderr, flush=True)
+
+    try:
+        comparison = compare(args.scenario, args.simulator, reference=args.reference, params=params,
+                             simulator_params=sim_params, tolerances=tolerances, progress=progress)
+        write_outputs(comparison, Path(args.out))
+    except OutputError as exc:
+        print(f"compare.py: error: {exc}", file=sys.stderr)
+        return 2
+    _print_matrix(comparison)
+    if not args.quiet:
+        print(f"wrote {args.out}", file=sys.stderr)
+    return 0 if comparison.all_as_expected else 1
+
+
+def _print_matrix(comparison: Comparison) -> None:
+    for r in comparison.results:
+        mark = "" if r.as_expected else f"   <-- UNEXPECTED (expected {r.expected})"
+        figs = (f"max|dphi| {r.metrics['max_abs_phi_err_deg']:.3g} deg, max|dx| {r.metrics['max_abs_x_err_m'] * 1e3:.3g} mm"
+                if r.metrics else r.diagnosis)
+        print(f"{r.scenario:25s} {r.simulator:18s} {r.verdict:8s} {figs}{mark}")

@@ -1,0 +1,81 @@
+"""scripts/compare.py: the file contract and the exit-code contract of SPEC section 5."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+from unicycle_xval.scenarios import SCENARIOS
+from unicycle_xval.trajectory import CSV_HEADER
+
+SCRIPT = Path(__file__).resolve().parents[1] / "scripts" / "compare.py"
+
+
+def compare(*args: str, cwd: Path | None = None) -> subprocess.CompletedProcess:
+    return subprocess.run([sys.executable, str(SCRIPT), *args], capture_output=True, text=True, cwd=cwd,
+                          timeout=600)
+
+
+def test_paper_and_lagrange_on_all_scenarios(tmp_path):
+    out = tmp_path / "rep"
+    proc = compare("--simulator", "paper", "--simulator", "lagrange", "--out", str(out), "--quiet")
+    assert proc.returncode == 0, proc.stderr
+    for scenario in SCENARIOS:
+        for sim in ("paper", "lagrange"):
+            path = out / "trajectories" / scenario / f"{sim}.csv"
+            lines = path.read_text().splitlines()
+            assert lines[0] == CSV_HEADER and len(lines) == 5002
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["reference"] == "lagrange"
+    assert summary["params"]["plant"]["mf"] == 15.0 and "mujoco" in summary["versions"]
+    entries = {(r["scenario"], r["simulator"]): r for r in summary["results"]}
+    assert len(entries) == 2 * len(SCENARIOS)
+    for r in entries.values():
+        assert {"max_abs_phi_err_rad", "rms_phi_err_rad", "max_abs_x_err_m"} <= r["metrics"].keys()
+        assert r["verdict"] in ("agree", "flagged", "failed") and isinstance(r["diagnosis"], str)
+    assert entries[("fig8-closed-loop", "paper")]["verdict"] == "flagged"
+    assert entries[("small-angle-5deg", "paper")]["verdict"] == "agree"
+    assert entries[("fig8-closed-loop", "lagrange")]["metrics"]["max_abs_phi_err_rad"] == 0.0
+
+
+@pytest.mark.parametrize(
+    "args, message",
+    [
+        (["--simulator", "gazebo"], "--simulator: unknown simulator 'gazebo'"),
+        (["--scenario", "fig99"], "--scenario: unknown scenario 'fig99'"),
+        (["--reference", "bullet"], "--reference: unknown reference 'bullet'"),
+        (["--params", "missing.toml"], "missing.toml: parameter file not found"),
+        (["--frobnicate"], "unrecognized arguments: --frobnicate"),
+        (["--simulator-params", "paper"], "--simulator-params: expected NAME=FILE.toml"),
+        (["--simulator", "paper", "--simulator-params", "lagrange=x.toml"], "not among the simulators"),
+    ],
+)
+def test_bad_input_gives_exit_2_and_one_line(tmp_path, args, message):
+    proc = compare(*args, "--out", str(tmp_path / "rep"), cwd=tmp_path)
+    assert proc.returncode == 2
+    assert proc.stderr.count("\n") == 1 and message in proc.stderr, proc.stderr
+    assert "Traceback" not in proc.stderr
+    assert not (tmp_path / "rep").exists()
+
+
+def test_bad_parameter_file_gives_exit_2(tmp_path):
+    bad = tmp_path / "bad.toml"
+    bad.write_text("[plant]\nmf = -15.0\n")
+    proc = compare("--params", str(bad), "--simulator", "paper", cwd=tmp_path)
+    assert proc.returncode == 2 and "plant.mf: must be > 0" in proc.stderr and proc.stderr.count("\n") == 1
+
+
+def test_a_known_discrepancy_not_seen_is_an_error(tmp_path):
+    # With a tolerance so loose that the paper model "agrees", the suite has missed what it knows is there.
+    tol = tmp_path / "tol.toml"
+    tol.write_text('[simulator.paper]\nmax_abs_phi_err_deg = 90\nreason = "too loose"\n'
+                   '[simulator.lagrange]\nmax_abs_phi_err_deg = 1e-6\nreason = "self"\n'
+                   '[[known]]\nsimulators = ["paper"]\nreferences = ["lagrange"]\nscenarios = ["fig7-open-loop"]\n'
+                   'explanation = "M22"\n')
+    proc = compare("--simulator", "paper", "--scenario", "fig7-open-loop", "--tolerances", str(tol),
+                   "--out", str(tmp_path / "rep"), "--quiet")
+    assert proc.returncode == 1 and "UNEXPECTED" in proc.stdout

@@ -1,0 +1,65 @@
+"""The discrete PD of SPEC section 2: backward Euler, filtered derivative, no kick, saturation, ZOH."""
+
+from __future__ import annotations
+
+import math
+
+import pytest
+
+from unicycle_xval.controller import PDController
+from unicycle_xval.params import DEFAULT, Params
+
+
+def test_hand_computed_samples():
+    # Kp = 800, Td = 0.1, Tf = 0.01, h = 0.001: alpha = Tf/(Tf+h) = 10/11, beta = Kp Td/(Tf+h) = 80/0.011.
+    c = PDController(DEFAULT.controller)
+    c.reset(0.1)
+    u0, tau0 = c.update(0.1)  # e = -0.1, d = 0 (no kick): u = -80 V
+    assert u0 == pytest.approx(-80.0, rel=1e-12) and tau0 == pytest.approx(-24.0, rel=1e-12)  # 30 N m / 100 V
+    u1, _ = c.update(0.1)  # no change of error: d stays 0
+    assert u1 == pytest.approx(-80.0, rel=1e-12)
+    u2, _ = c.update(0.09)  # d = beta * 0.01 = 72.7272..., u = -72 + 72.7272... = 0.72727...
+    assert u2 == pytest.approx(-72.0 + 0.8 / 0.011, rel=1e-12)
+    u3, tau3 = c.update(0.05)  # d = 10/11 * 72.72... + beta * 0.04 = 357.02...; u = -40 + 357.02 -> +100 V
+    assert (u3, tau3) == (100.0, 30.0)
+    u4, _ = c.update(0.05)  # d decays by alpha: 324.56...; u = -40 + 324.56... -> still saturated
+    assert u4 == 100.0
+    d4 = (10 / 11) * ((10 / 11) * (0.8 / 0.011) + 3.2 / 0.011)
+    u5, _ = c.update(0.3)  # d = alpha d4 + beta (-0.3 + 0.05); u = -240 + d -> saturates low
+    assert u5 == max(-100.0, -240.0 + (10 / 11) * d4 + (80 / 0.011) * (-0.25))
+
+
+def test_first_sample_of_fig8_is_saturated_low():
+    c = PDController(DEFAULT.controller)
+    phi0 = math.radians(30)
+    c.reset(phi0)
+    u, tau = c.update(phi0)
+    assert u == -100.0 and tau == -30.0  # Kp e0 = -419 V, clipped at the DAC range
+
+
+def test_no_derivative_kick_from_a_nonzero_start():
+    c = PDController(DEFAULT.controller)
+    c.reset(0.05)
+    u, _ = c.update(0.05)
+    assert u == pytest.approx(-DEFAULT.controller.Kp * 0.05, rel=1e-15)
+
+
+def test_derivative_filter_is_backward_euler_of_the_transfer_function():
+    # A unit step in e after a start at rest: the filtered derivative jumps to Kp Td/(Tf+h) and decays by
+    # Tf/(Tf+h) per sample (backward-Euler image of Kp Td s/(1 + s Tf)).
+    params = Params().replace(controller={"u_max": 1e9}).controller
+    c = PDController(params)
+    c.reset(0.0)
+    c.update(0.0)
+    steps = [c.update(-1.0)[0] - params.Kp for _ in range(5)]  # e = +1 from here on
+    h = params.dt
+    for k, d in enumerate(steps):
+        assert d == pytest.approx(params.Kp * params.Td / (params.Tf + h) * (params.Tf / (params.Tf + h)) ** k,
+                                  rel=1e-12)
+
+
+def test_saturation_and_torque_map_follow_the_parameters():
+    params = Params().replace(controller={"u_max": 50.0, "tau_full_scale": 10.0}).controller
+    c = PDController(params)
+    c.reset(1.0)
+    assert c.update(1.0) == (-50.0, -10.0)
