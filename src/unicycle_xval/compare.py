@@ -177,6 +177,27 @@ def first_exceedance(traj: Trajectory, ref: Trajectory, tol: Tolerance) -> tuple
     return first
 
 
+def scenario_figures(traj: Trajectory, scenario: Scenario, params: Params) -> dict[str, float | None]:
+    """The scenario's own figures for one trajectory: final pitch, overshoot, settling time, saturation.
+
+    The target is upright for a closed-loop run and hanging down (phi = pi) for an open-loop fall. Settling time is
+    the last instant at which |phi - target| is outside 2 % of the initial distance to the target; overshoot is
+    the largest excursion past the target, away from the start (closed loop only).
+    """
+    target = 0.0 if scenario.control else math.pi
+    err = traj.phi - target
+    band = 0.02 * abs(scenario.phi0_rad - target)
+    outside = np.nonzero(np.abs(err) > band)[0]
+    settled = outside.size == 0 or outside[-1] < len(traj) - 1
+    settling = float(traj.t[outside[-1] + 1]) if outside.size and settled else (0.0 if settled else None)
+    overshoot = None
+    if scenario.control:
+        overshoot = math.degrees(max(0.0, float(np.max(-math.copysign(1.0, scenario.phi0_rad) * err))))
+    saturated = float(np.count_nonzero(np.abs(traj.u) >= params.controller.u_max)) * params.controller.dt
+    return {"final_phi_deg": math.degrees(float(traj.phi[-1])), "peak_overshoot_deg": overshoot,
+            "settling_time_s": settling, "time_saturated_s": saturated}
+
+
 # --- results ----------------------------------------------------------------------------------------------
 @dataclass
 class PairResult:
@@ -190,6 +211,7 @@ class PairResult:
     metrics: dict[str, float] = field(default_factory=dict)
     diagnosis: str = ""
     first_exceedance: tuple[float, str] | None = None
+    figures: dict[str, float | None] = field(default_factory=dict)
     trajectory: Trajectory | None = None
     run_time_s: float = 0.0
 
@@ -205,6 +227,7 @@ class PairResult:
             "verdict": self.verdict,
             "expected_verdict": self.expected,
             "metrics": self.metrics,
+            "figures": self.figures,
             "first_exceedance": None if self.first_exceedance is None else
             {"t_s": self.first_exceedance[0], "metric": self.first_exceedance[1]},
             "diagnosis": self.diagnosis,
@@ -283,6 +306,7 @@ def compare(
                                           diagnosis=f"{type(exc).__name__}: {exc}"))
                 continue
             result = judge(traj, ref, reference, tolerances)
+            result.figures = scenario_figures(traj, scenario, sim_params)
             result.run_time_s = time.perf_counter() - t0
             if result.verdict == "flagged":
                 result.diagnosis = diagnose(result, ref, tolerances, params=params, sim_params=sim_params)
