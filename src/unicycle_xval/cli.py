@@ -7,15 +7,19 @@ discrepancy or failure is found, 2 on bad input, with one line naming the offend
 from __future__ import annotations
 
 import argparse
+import dataclasses
+import math
+import signal
 import sys
 from pathlib import Path
 from typing import Sequence
 
 from .compare import Comparison, ToleranceError, compare, load_tolerances
+from .loop import SimulationFailed
 from .outputs import OutputError, write_outputs
 from .params import ParameterError, Params, load_params
-from .scenarios import SCENARIOS
-from .simulators import SIMULATORS
+from .scenarios import SCENARIOS, Scenario
+from .simulators import SIMULATORS, SimulatorUnavailable, make_plant
 
 
 class BadInput(Exception):
@@ -38,6 +42,8 @@ def _parser() -> argparse.ArgumentParser:
     p.add_argument("--simulator-params", action="append", default=[], metavar="NAME=FILE.toml",
                    help="give one simulator its own parameter file while the reference keeps --params "
                         "(a deliberate modelling error or a sensitivity study); repeatable")
+    p.add_argument("--duration", type=float, metavar="SECONDS",
+                   help="run every scenario for this long instead of its own 5 s (a quick look)")
     p.add_argument("--tolerances", metavar="FILE.toml", help="tolerance file (default: the packaged one)")
     p.add_argument("--out", default="reports/latest", metavar="DIR", help="output folder (default: reports/latest)")
     p.add_argument("--quiet", action="store_true", help="no progress lines")
@@ -49,6 +55,31 @@ def _check_names(kind: str, names: Sequence[str], valid: Sequence[str]) -> list[
         if name not in valid:
             raise BadInput(f"--{kind}: unknown {kind} {name!r} (expected one of: {', '.join(valid)})")
     return list(dict.fromkeys(names))  # keep order, drop repeats
+
+
+def _scenarios(names: list[str], duration: float | None, params: Params) -> list[Scenario]:
+    scenarios = [SCENARIOS[n] for n in names]
+    if duration is not None:
+        if not math.isfinite(duration) or duration <= 0:
+            raise BadInput(f"--duration: must be a finite number of seconds > 0, got {duration!r}")
+        scenarios = [dataclasses.replace(s, duration_s=duration) for s in scenarios]
+    try:
+        for s in scenarios:
+            s.samples(params.controller.rate_hz)
+    except ValueError as exc:
+        raise BadInput(f"--duration: {exc}") from None
+    return scenarios
+
+
+def _check_simulators(names: Sequence[str], params: Params, sim_params: dict[str, Params]) -> None:
+    """Build each simulator once, so that an option its engine rejects is bad input, not a failed run."""
+    for name in names:
+        try:
+            make_plant(name, sim_params.get(name, params)).close()
+        except SimulatorUnavailable as exc:
+            raise BadInput(f"--simulator {name}: {exc}") from None
+        except ValueError as exc:
+            raise BadInput(f"--simulator {name}: {exc}") from None
 
 
 def parse(argv: Sequence[str] | None) -> tuple[argparse.Namespace, Params, dict[str, Params]]:
@@ -66,10 +97,20 @@ def parse(argv: Sequence[str] | None) -> tuple[argparse.Namespace, Params, dict[
         if name not in args.simulator:
             raise BadInput(f"--simulator-params: {name!r} is not among the simulators being run")
         sim_params[name] = load_params(path)
+    args.scenario = _scenarios(args.scenario, args.duration, params)
+    for p in sim_params.values():
+        _scenarios([s.name for s in args.scenario], args.duration, p)
+    _check_simulators(list(dict.fromkeys([args.reference, *args.simulator])), params, sim_params)
     return args, params, sim_params
 
 
+def _terminate(signum: int, frame: object) -> None:
+    raise KeyboardInterrupt(f"signal {signum}")
+
+
 def main(argv: Sequence[str] | None = None) -> int:
+    # A kill (SIGTERM) unwinds like Ctrl-C, so the half-written output folder is removed on the way out.
+    signal.signal(signal.SIGTERM, _terminate)
     try:
         args, params, sim_params = parse(argv)
         tolerances = load_tolerances(args.tolerances)
@@ -95,6 +136,12 @@ def main(argv: Sequence[str] | None = None) -> int:
     except OutputError as exc:
         print(f"compare.py: error: {exc}", file=sys.stderr)
         return 2
+    except SimulationFailed as exc:  # the reference itself: nothing can be judged
+        print(f"compare.py: error: the reference failed: {exc}", file=sys.stderr)
+        return 1
+    except KeyboardInterrupt:
+        print("compare.py: interrupted; the previous report is untouched", file=sys.stderr)
+        return 130
     _print_matrix(comparison)
     if not args.quiet:
         print(f"wrote {args.out}", file=sys.stderr)

@@ -261,6 +261,7 @@ class Comparison:
     simulator_params: Mapping[str, Params]
     results: list[PairResult]
     references: dict[str, Trajectory]
+    scenarios: dict[str, Scenario]
 
     @property
     def all_as_expected(self) -> bool:
@@ -268,7 +269,7 @@ class Comparison:
 
 
 def compare(
-    scenarios: Sequence[str],
+    scenarios: Sequence[str | Scenario],
     simulators: Sequence[str],
     *,
     reference: str = "lagrange",
@@ -289,8 +290,11 @@ def compare(
     simulator_params = dict(simulator_params or {})
     results: list[PairResult] = []
     refs: dict[str, Trajectory] = {}
-    for sc_name in scenarios:
-        scenario = SCENARIOS[sc_name]
+    used: dict[str, Scenario] = {}
+    for item in scenarios:
+        scenario = SCENARIOS[item] if isinstance(item, str) else item
+        sc_name = scenario.name
+        used[sc_name] = scenario
         ref = run_simulator(reference, scenario, params)
         refs[sc_name] = ref
         for sim in simulators:
@@ -309,6 +313,7 @@ def compare(
             result.figures = scenario_figures(traj, scenario, sim_params)
             result.run_time_s = time.perf_counter() - t0
             if result.verdict == "flagged":
-                result.diagnosis = diagnose(result, ref, tolerances, params=params, sim_params=sim_params)
+                result.diagnosis = diagnose(result, ref, tolerances, scenario=scenario, params=params,
+                                            sim_params=sim_params)
             results.append(result)
-    return Comparison(reference, params, simulator_params, results, refs)
+    return Comparison(reference, params, simulator_params, results, refs, used)

@@ -14,6 +14,7 @@ import numpy as np
 
 from .params import Params
 from .plant import DynamicsTerms, Plant
+from .scenarios import Scenario
 from .simulators import make_plant
 from .trajectory import Trajectory
 
@@ -125,12 +126,9 @@ def _first_divergence(result: "PairResult") -> str:
     return "; ".join(parts)
 
 
-def diagnose(result: "PairResult", ref: Trajectory, tolerances: "Tolerances", *, params: Params,
-             sim_params: Params) -> str:
+def diagnose(result: "PairResult", ref: Trajectory, tolerances: "Tolerances", *, scenario: Scenario,
+             params: Params, sim_params: Params) -> str:
     """A diagnosis of a flagged pair: first divergence, differing terms, slip, and the known explanation."""
-    from .scenarios import SCENARIOS
-
-    scenario = SCENARIOS[result.scenario]
     sentences = [_first_divergence(result)]
 
     with make_plant(result.simulator, sim_params) as sim, make_plant(result.reference, params) as ref_plant:

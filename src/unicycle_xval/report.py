@@ -21,7 +21,6 @@ import numpy as np  # noqa: E402
 from .compare import Comparison, PairResult  # noqa: E402
 from .outputs import package_versions  # noqa: E402
 from .params import PlantParams, ControllerParams  # noqa: E402
-from .scenarios import SCENARIOS  # noqa: E402
 
 _MARK = {"agree": "agree", "flagged": "FLAGGED", "failed": "FAILED"}
 _COLOURS = {"agree": "#d9f2d9", "flagged": "#ffe0b3", "failed": "#f4b6b6"}
@@ -44,7 +43,7 @@ def _fmt(value: float | None, scale: float = 1.0, spec: str = ".3g") -> str:
 
 
 def _plots(comparison: Comparison, scenario: str, results: list[PairResult], folder: Path) -> list[Path]:
-    sc = SCENARIOS[scenario]
+    sc = comparison.scenarios[scenario]
     ref = comparison.references[scenario]
     runs = [(comparison.reference, ref)] + [(r.simulator, r.trajectory) for r in results
                                             if r.trajectory is not None and r.simulator != comparison.reference]
@@ -152,7 +151,7 @@ def write_report(comparison: Comparison, root: Path) -> None:
             + "".join(matrix_html_rows) + "</table>"]
 
     for scenario, results in by_scenario.items():
-        sc = SCENARIOS[scenario]
+        sc = comparison.scenarios[scenario]
         what = (f"{'closed loop (PD)' if sc.control else 'open loop'}, wheel {'clamped' if sc.clamped else 'free'}, "
                 f"phi0 = {math.degrees(sc.phi0_rad):g} deg" + (f", {sc.actuation} actuation" if sc.control else ""))
         pngs = _plots(comparison, scenario, results, folder)

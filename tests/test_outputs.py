@@ -1,0 +1,74 @@
+"""Safe outputs: the report folder appears whole or not at all; an interrupted run leaves the old one intact."""
+
+from __future__ import annotations
+
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+
+from unicycle_xval import report
+from unicycle_xval.compare import compare
+from unicycle_xval.outputs import OutputError, write_outputs
+from unicycle_xval.params import DEFAULT
+
+SCRIPT = Path(__file__).resolve().parents[1] / "scripts" / "compare.py"
+
+
+def _snapshot(folder: Path) -> dict[str, bytes]:
+    return {str(p.relative_to(folder)): p.read_bytes() for p in sorted(folder.rglob("*")) if p.is_file()}
+
+
+@pytest.fixture(scope="module")
+def small_comparison():
+    return compare(["small-angle-5deg"], ["paper"], params=DEFAULT)
+
+
+def test_outputs_are_complete(small_comparison, tmp_path):
+    write_outputs(small_comparison, tmp_path / "rep")
+    files = set(_snapshot(tmp_path / "rep"))
+    assert {"summary.json", "report.md", "report.html", "trajectories/small-angle-5deg/paper.csv",
+            "trajectories/small-angle-5deg/lagrange.csv", "figures/small-angle-5deg.png"} <= files
+    assert [p.name for p in tmp_path.iterdir()] == ["rep"]
+
+
+def test_an_interrupted_write_leaves_the_previous_report_intact(small_comparison, tmp_path, monkeypatch):
+    out = tmp_path / "rep"
+    write_outputs(small_comparison, out)
+    before = _snapshot(out)
+
+    def interrupted(comparison, root):
+        (root / "report.md").write_text("half a report")
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(report, "write_report", interrupted)
+    with pytest.raises(KeyboardInterrupt):
+        write_outputs(small_comparison, out)
+    assert _snapshot(out) == before
+    assert [p.name for p in tmp_path.iterdir()] == ["rep"]  # no partial folder left beside it
+
+
+def test_an_unwritable_output_folder_is_named(small_comparison, tmp_path):
+    blocker = tmp_path / "file"
+    blocker.write_text("not a folder")
+    with pytest.raises(OutputError, match=f"--out {blocker}/rep: cannot create the output folder"):
+        write_outputs(small_comparison, blocker / "rep")
+
+
+def test_a_killed_run_leaves_the_previous_report_intact(tmp_path):
+    out = tmp_path / "rep"
+    args = [sys.executable, str(SCRIPT), "--simulator", "paper", "--out", str(out)]
+    assert subprocess.run(args + ["--scenario", "small-angle-5deg", "--quiet"], capture_output=True).returncode == 0
+    before = _snapshot(out)
+    proc = subprocess.Popen(args, stderr=subprocess.PIPE, text=True)
+    assert "[1/" in proc.stderr.readline()  # the run is under way
+    time.sleep(0.5)
+    proc.send_signal(signal.SIGTERM)
+    proc.communicate(timeout=60)
+    assert proc.returncode == 130
+    assert _snapshot(out) == before
+    assert sorted(os.listdir(tmp_path)) == ["rep"]

@@ -1,0 +1,113 @@
+"""Determinism, numerical faults, and properties over valid parameter sets (hypothesis)."""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+
+from unicycle_xval.compare import compare
+from unicycle_xval.dynamics import AnalyticModel
+from unicycle_xval.engines.analytic import AnalyticPlant
+from unicycle_xval.loop import SimulationFailed, simulate
+from unicycle_xval.params import DEFAULT, Params, from_mapping
+from unicycle_xval.scenarios import SCENARIOS
+from unicycle_xval.simulators import SIMULATORS, make_plant
+from unicycle_xval.trajectory import Trajectory
+
+SHORT = dataclasses.replace(SCENARIOS["fig8-closed-loop-motor"], duration_s=0.3)
+
+
+def _run(name: str) -> Trajectory:
+    with make_plant(name, DEFAULT) as plant:
+        return simulate(plant, SHORT, DEFAULT)
+
+
+@pytest.mark.parametrize("simulator", list(SIMULATORS))
+def test_runs_are_bit_identical_in_one_process_and_across_processes(simulator, tmp_path):
+    first, second = _run(simulator), _run(simulator)
+    assert first.equals(second)
+    path = tmp_path / "run.npz"
+    code = ("import sys; sys.path.insert(0, %r); import test_reliability as t; t._run(%r).write_npz(%r)"
+            % (str(__import__("pathlib").Path(__file__).parent), simulator, str(path)))
+    subprocess.run([sys.executable, "-c", code], check=True, timeout=300)
+    assert Trajectory.read_npz(path).equals(first)
+
+
+def test_an_absurd_motor_is_stopped_and_reported_with_time_and_state():
+    absurd = DEFAULT.replace(controller={"tau_full_scale": 1e7})
+    with pytest.raises(SimulationFailed, match=r"lagrange on fig8-closed-loop: \|phi_dot\| = .* exceeds 1000 at t = "):
+        with make_plant("lagrange", absurd) as plant:
+            simulate(plant, SCENARIOS["fig8-closed-loop"], absurd)
+
+
+def test_a_diverging_simulator_fails_alone(tmp_path):
+    absurd = DEFAULT.replace(controller={"tau_full_scale": 1e7})
+    comparison = compare(["fig8-closed-loop"], ["paper", "lagrange"], params=DEFAULT,
+                         simulator_params={"paper": absurd})
+    paper, lagrange = comparison.results
+    assert paper.verdict == "failed" and "exceeds" in paper.diagnosis and "t = " in paper.diagnosis
+    assert lagrange.verdict == "agree"
+
+
+# --- properties over valid parameter sets ---------------------------------------------------------------
+@st.composite
+def plants(draw):
+    rw = draw(st.floats(0.05, 0.6))
+    mw = draw(st.floats(0.5, 50.0))
+    return {
+        "rw": rw, "mw": mw, "rf": draw(st.floats(0.05, 1.5)), "mf": draw(st.floats(0.5, 150.0)),
+        "If": draw(st.floats(1e-3, 10.0)), "Iw": draw(st.floats(0.05, 1.0)) * mw * rw**2,
+        "mu_phi": draw(st.floats(0.0, 10.0)), "mu_theta": draw(st.floats(0.0, 1.0)),
+        "g": draw(st.floats(0.0, 20.0)),
+    }
+
+
+states = st.tuples(st.floats(-10, 10), st.floats(-math.pi, math.pi), st.floats(-20, 20), st.floats(-20, 20))
+
+
+@settings(max_examples=200, deadline=None)
+@given(plant=plants(), state=states, kind=st.sampled_from(["paper", "lagrange"]))
+def test_mass_matrix_is_symmetric_positive_definite(plant, state, kind):
+    M = AnalyticModel(from_mapping({"plant": plant}).plant, kind).mass_matrix(np.array(state[:2]))
+    assert M[0, 1] == M[1, 0]
+    assert np.all(np.linalg.eigvalsh(M) > 0)
+
+
+@settings(max_examples=25, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(plant=plants(), phi0=st.floats(-3.0, 3.0), kind=st.sampled_from(["paper", "lagrange"]),
+       clamped=st.booleans())
+def test_energy_is_conserved_with_friction_off(plant, phi0, kind, clamped):
+    params = from_mapping({"plant": {**plant, "mu_phi": 0.0, "mu_theta": 0.0}})
+    p = AnalyticPlant(params, kind=kind)
+    p.reset(np.array([0.0, phi0, 0.0, 0.0]), clamped=clamped, actuation="paper")
+    e0 = p.model.energy(p.observe().state)
+    for _ in range(500):
+        p.advance(0.0)
+    scale = params.plant.mf * params.plant.g * params.plant.rf + 1e-9
+    assert abs(p.model.energy(p.observe().state) - e0) <= 1e-8 * scale
+
+
+@settings(max_examples=15, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(plant=plants(), kp=st.floats(0.0, 5000.0), td=st.floats(0.0, 0.5), phi0=st.floats(-1.0, 1.0))
+def test_the_pipeline_completes_with_finite_results_or_fails_clearly(plant, kp, td, phi0):
+    params = from_mapping({"plant": plant, "controller": {"Kp": kp, "Td": td}})
+    scenario = dataclasses.replace(SCENARIOS["fig8-closed-loop"], phi0_rad=phi0, duration_s=0.5)
+    try:
+        comparison = compare([scenario], ["paper"], params=params)
+    except SimulationFailed as exc:  # the reference itself left the sane range: a clear error too
+        assert "at t = " in str(exc)
+        return
+    (result,) = comparison.results
+    assert result.verdict in ("agree", "flagged", "failed")
+    if result.verdict == "failed":
+        assert "at t = " in result.diagnosis
+    else:
+        assert all(math.isfinite(v) for v in result.metrics.values())
+        assert np.all(np.isfinite(result.trajectory.state))
