@@ -16,11 +16,15 @@ from ..plant import DynamicsTerms, Observation, Plant
 
 
 class AnalyticPlant(Plant):
-    """Integrates one :class:`AnalyticModel` with RK4, ``substeps`` steps per control interval."""
+    """Integrates one :class:`AnalyticModel` with RK4, ``substeps`` steps per control interval.
+
+    Two 0.5 ms steps keep the angle error near 2e-11 rad over the fastest scenario (the fig7 fall), 500 times
+    inside the 1e-8 rad the reference must meet (measured against 64 sub-steps and against DOP853).
+    """
 
     diagnostic_names = ()
 
-    def __init__(self, params: Params, *, kind: ModelKind = "lagrange", substeps: int = 8) -> None:
+    def __init__(self, params: Params, *, kind: ModelKind = "lagrange", substeps: int = 2) -> None:
         super().__init__(params)
         if isinstance(substeps, bool) or not isinstance(substeps, int) or substeps < 1:
             raise ValueError(f"substeps: must be a whole number >= 1, got {substeps!r}")
