@@ -1,0 +1,132 @@
+"""``scripts/sweep.py``: run a grid or random sample of (phi0, gains, plant parameters) for chosen simulators.
+
+Writes ``DIR/sweep.csv`` (one row per run: the point, and per simulator its worst error against the
+reference and whether it stabilised) and ``DIR/heatmap.png``. Exit code 2 on bad input.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import sys
+from contextlib import ExitStack
+from pathlib import Path
+from typing import Sequence
+
+from .cli import BadInput, _check_names, _Parser
+from .params import ParameterError, load_params
+from .scenarios import SCENARIOS
+from .simulators import SIMULATORS
+from .sweep import SweepConfig, _qualify, grid, plot_heatmap, random_sample, run_sweep, write_table
+
+
+def _range(text: str, what: str) -> tuple[float, float, int]:
+    try:
+        lo, hi, n = text.split(":")
+        lo_f, hi_f, n_i = float(lo), float(hi), int(n)
+    except ValueError:
+        raise BadInput(f"{what}: expected START:STOP:COUNT, got {text!r}") from None
+    if n_i < 1:
+        raise BadInput(f"{what}: COUNT must be >= 1, got {n_i}")
+    return lo_f, hi_f, n_i
+
+
+def _parser() -> argparse.ArgumentParser:
+    p = _Parser(prog="sweep.py", description=__doc__.split("\n\n")[0])
+    p.add_argument("--simulator", action="append", metavar="NAME", help="simulator (repeatable; default: mujoco)")
+    p.add_argument("--reference", default="lagrange", metavar="NAME")
+    p.add_argument("--scenario", default="fig8-closed-loop", metavar="NAME", help="base scenario (default: fig8-closed-loop)")
+    p.add_argument("--phi0-deg", default="-40:40:9", metavar="START:STOP:COUNT", help="initial pitch axis [deg]")
+    p.add_argument("--axis", action="append", default=[], metavar="KEY=START:STOP:COUNT",
+                   help="a parameter axis, e.g. Kp=400:1600:5 or plant.mf=10:20:3 (repeatable; default: Kp=400:1600:5)")
+    p.add_argument("--random", type=int, metavar="N", help="draw N points uniformly in the ranges instead of a grid")
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--duration", type=float, metavar="SECONDS", help="run length (default: the scenario's)")
+    p.add_argument("--params", metavar="FILE.toml", help="base parameter file")
+    p.add_argument("--executor", choices=("serial", "process", "dask"), default="process",
+                   help="where runs go: serial, a local process pool (default), or a Dask cluster")
+    p.add_argument("--workers", type=int, default=os.cpu_count() or 1, help="process-pool or local-Dask workers")
+    p.add_argument("--scheduler", metavar="ADDRESS", help="with --executor dask: an existing scheduler (default: a local cluster)")
+    p.add_argument("--out", default="reports/sweep", metavar="DIR")
+    return p
+
+
+def _executor(stack: ExitStack, kind: str, workers: int, scheduler: str | None):
+    if kind == "serial":
+        return None
+    if kind == "process":
+        from concurrent.futures import ProcessPoolExecutor
+
+        return stack.enter_context(ProcessPoolExecutor(max_workers=workers))
+    try:
+        from distributed import Client, LocalCluster
+    except ImportError:
+        raise BadInput("--executor dask: needs Dask distributed (python -m pip install 'dask[distributed]')") from None
+    if scheduler:
+        client = stack.enter_context(Client(scheduler))
+    else:
+        cluster = stack.enter_context(LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
+                                                   dashboard_address=None))
+        client = stack.enter_context(Client(cluster))
+    return client.get_executor()
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    try:
+        args = _parser().parse_args(argv)
+        sims = _check_names("simulator", args.simulator or ["mujoco"], list(SIMULATORS))
+        _check_names("reference", [args.reference], list(SIMULATORS))
+        _check_names("scenario", [args.scenario], list(SCENARIOS))
+        if args.workers < 1:
+            raise BadInput(f"--workers: must be >= 1, got {args.workers}")
+        params = load_params(args.params)
+        axes: dict[str, tuple[float, float, int]] = {}
+        for item in args.axis or ["Kp=400:1600:5"]:
+            key, sep, spec = item.partition("=")
+            if not sep:
+                raise BadInput(f"--axis: expected KEY=START:STOP:COUNT, got {item!r}")
+            axes[_qualify(key)] = _range(spec, f"--axis {key}")
+        phi = _range(args.phi0_deg, "--phi0-deg")
+        if args.random is not None:
+            if args.random < 1:
+                raise BadInput(f"--random: must be >= 1, got {args.random}")
+            points = random_sample(args.random, seed=args.seed, phi0_deg=phi[:2],
+                                   **{k: v[:2] for k, v in axes.items()})
+        else:
+            import numpy as np
+
+            points = grid(list(np.linspace(*phi)), **{k: list(np.linspace(*v)) for k, v in axes.items()})
+        for p in points[:1] + points[-1:]:
+            p.params(params)  # validates the axis ranges' ends
+        config = SweepConfig(tuple(sims), args.reference, args.scenario, params, args.duration)
+        if args.duration is not None:
+            if not args.duration > 0:
+                raise BadInput(f"--duration: must be > 0, got {args.duration!r}")
+            config.scenario_for(points[0]).samples(params.controller.rate_hz)
+    except (BadInput, ParameterError, ValueError) as exc:
+        print(f"sweep.py: error: {exc}", file=sys.stderr)
+        return 2
+
+    from tqdm import tqdm
+
+    bar = tqdm(total=len(points), unit="run", disable=not sys.stderr.isatty(), file=sys.stderr)
+
+    def progress(done: int, total: int) -> None:
+        bar.n = done
+        bar.refresh()
+
+    try:
+        with ExitStack() as stack:
+            executor = _executor(stack, args.executor, args.workers, args.scheduler)
+            rows = run_sweep(config, points, executor=executor, progress=progress)
+    except BadInput as exc:
+        print(f"sweep.py: error: {exc}", file=sys.stderr)
+        return 2
+    finally:
+        bar.close()
+    out = Path(args.out)
+    write_table(rows, out / "sweep.csv")
+    x = next(iter(axes))
+    plot_heatmap(rows, config, x, out / "heatmap.png")
+    print(f"wrote {out / 'sweep.csv'} and {out / 'heatmap.png'} ({len(rows)} runs)", file=sys.stderr)
+    return 0

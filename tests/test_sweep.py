@@ -1,0 +1,81 @@
+"""Sweeps: grids and samples, and bit-identical rows on every executor (serial, process pool, Dask)."""
+
+from __future__ import annotations
+
+import math
+import subprocess
+import sys
+from concurrent.futures import ProcessPoolExecutor
+from pathlib import Path
+
+import pytest
+
+from unicycle_xval.params import DEFAULT, ParameterError
+from unicycle_xval.sweep import SweepConfig, grid, random_sample, run_sweep
+
+CONFIG = SweepConfig(("paper", "mujoco"), duration_s=0.4, params=DEFAULT)
+POINTS = grid([-50.0, 10.0, 35.0], Kp=[150.0, 800.0])
+SCRIPT = Path(__file__).resolve().parents[1] / "scripts" / "sweep.py"
+
+
+def _same(a, b):
+    # NaN != NaN, so compare the rows' reprs: bit-identical floats print identically
+    return [repr(sorted(r.items())) for r in a] == [repr(sorted(r.items())) for r in b]
+
+
+def test_grid_and_sample_shapes():
+    assert len(POINTS) == 6 and POINTS[1].overrides == (("controller.Kp", 800.0),)
+    assert POINTS[1].params(DEFAULT).controller.Kp == 800.0 and POINTS[4].phi0_rad == pytest.approx(math.radians(35))
+    sample = random_sample(50, seed=3, phi0_deg=(-30, 30), mf=(10, 20))
+    assert len(sample) == 50 and all(10 <= dict(p.overrides)["plant.mf"] <= 20 for p in sample)
+    assert random_sample(5, seed=3, phi0_deg=(0, 1)) == random_sample(5, seed=3, phi0_deg=(0, 1))
+    with pytest.raises(ParameterError, match="sweep axis 'gain'"):
+        grid([0.0], gain=[1.0])
+
+
+@pytest.fixture(scope="module")
+def serial_rows():
+    return run_sweep(CONFIG, POINTS)
+
+
+def test_rows_hold_errors_and_the_stabilised_region(serial_rows):
+    assert [r["index"] for r in serial_rows] == list(range(6))
+    by = {(round(r["phi0_deg"]), r["controller.Kp"]): r for r in serial_rows}
+    assert by[(10, 800.0)]["lagrange.stabilised"] and by[(10, 800.0)]["mujoco.max_abs_phi_err_deg"] < 1e-3
+    assert not by[(-50, 150.0)]["lagrange.stabilised"]  # a weak gain cannot lift the frame from 50 deg
+
+
+def test_process_pool_gives_identical_rows(serial_rows):
+    with ProcessPoolExecutor(max_workers=2) as pool:
+        assert _same(run_sweep(CONFIG, POINTS, executor=pool), serial_rows)
+
+
+def test_dask_cluster_gives_identical_rows(serial_rows):
+    distributed = pytest.importorskip("distributed")
+    with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None) as cluster, \
+            distributed.Client(cluster) as client:
+        assert _same(run_sweep(CONFIG, POINTS, executor=client.get_executor()), serial_rows)
+
+
+def test_sweep_script_writes_table_and_heatmap(tmp_path):
+    proc = subprocess.run([sys.executable, str(SCRIPT), "--simulator", "paper", "--phi0-deg=-20:20:3",
+                           "--axis", "Kp=400:800:2", "--duration", "0.2", "--executor", "serial",
+                           "--out", str(tmp_path)], capture_output=True, text=True, timeout=300)
+    assert proc.returncode == 0, proc.stderr
+    lines = (tmp_path / "sweep.csv").read_text().splitlines()
+    assert len(lines) == 7 and lines[0].startswith("index,phi0_deg,controller.Kp")
+    assert (tmp_path / "heatmap.png").stat().st_size > 10_000
+
+
+@pytest.mark.parametrize("args, message", [
+    (["--axis", "gain=1:2:3"], "sweep axis 'gain'"),
+    (["--axis", "Kp=1:2"], "--axis Kp: expected START:STOP:COUNT"),
+    (["--phi0-deg=0:1:0"], "--phi0-deg: COUNT must be >= 1"),
+    (["--axis", "plant.mf=-5:5:3"], "plant.mf: must be > 0"),
+    (["--simulator", "gazebo"], "unknown simulator 'gazebo'"),
+    (["--workers", "0"], "--workers: must be >= 1"),
+])
+def test_sweep_bad_input(tmp_path, args, message):
+    proc = subprocess.run([sys.executable, str(SCRIPT), *args, "--out", str(tmp_path / "o")], capture_output=True,
+                          text=True, timeout=60)
+    assert proc.returncode == 2 and message in proc.stderr and proc.stderr.count("\n") == 1, proc.stderr
