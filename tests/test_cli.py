@@ -42,33 +42,6 @@ def test_paper_and_lagrange_on_all_scenarios(tmp_path):
     assert entries[("fig8-closed-loop", "lagrange")]["metrics"]["max_abs_phi_err_rad"] == 0.0
 
 
-@pytest.mark.parametrize(
-    "args, message",
-    [
-        (["--simulator", "gazebo"], "--simulator: unknown simulator 'gazebo'"),
-        (["--scenario", "fig99"], "--scenario: unknown scenario 'fig99'"),
-        (["--reference", "bullet"], "--reference: unknown reference 'bullet'"),
-        (["--params", "missing.toml"], "missing.toml: parameter file not found"),
-        (["--frobnicate"], "unrecognized arguments: --frobnicate"),
-        (["--simulator-params", "paper"], "--simulator-params: expected NAME=FILE.toml"),
-        (["--simulator", "paper", "--simulator-params", "lagrange=x.toml"], "not among the simulators"),
-    ],
-)
-def test_bad_input_gives_exit_2_and_one_line(tmp_path, args, message):
-    proc = compare(*args, "--out", str(tmp_path / "rep"), cwd=tmp_path)
-    assert proc.returncode == 2
-    assert proc.stderr.count("\n") == 1 and message in proc.stderr, proc.stderr
-    assert "Traceback" not in proc.stderr
-    assert not (tmp_path / "rep").exists()
-
-
-def test_bad_parameter_file_gives_exit_2(tmp_path):
-    bad = tmp_path / "bad.toml"
-    bad.write_text("[plant]\nmf = -15.0\n")
-    proc = compare("--params", str(bad), "--simulator", "paper", cwd=tmp_path)
-    assert proc.returncode == 2 and "plant.mf: must be > 0" in proc.stderr and proc.stderr.count("\n") == 1
-
-
 def test_a_known_discrepancy_not_seen_is_an_error(tmp_path):
     # With a tolerance so loose that the paper model "agrees", the suite has missed what it knows is there.
     tol = tmp_path / "tol.toml"

@@ -110,7 +110,14 @@ def _terminate(signum: int, frame: object) -> None:
 
 def main(argv: Sequence[str] | None = None) -> int:
     # A kill (SIGTERM) unwinds like Ctrl-C, so the half-written output folder is removed on the way out.
-    signal.signal(signal.SIGTERM, _terminate)
+    previous = signal.signal(signal.SIGTERM, _terminate)
+    try:
+        return _main(argv)
+    finally:
+        signal.signal(signal.SIGTERM, previous)
+
+
+def _main(argv: Sequence[str] | None) -> int:
     try:
         args, params, sim_params = parse(argv)
         tolerances = load_tolerances(args.tolerances)
