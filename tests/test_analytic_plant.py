@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import dataclasses
+
 import numpy as np
 import pytest
 from scipy.integrate import solve_ivp
@@ -46,3 +48,21 @@ def test_bad_options_are_rejected():
     plant = AnalyticPlant(DEFAULT)
     with pytest.raises(ValueError, match="actuation"):
         plant.reset(np.zeros(4), clamped=False, actuation="pedal")
+
+
+def test_the_sub_step_follows_the_plants_time_scale():
+    from unicycle_xval.engines.analytic import auto_substeps
+    from unicycle_xval.loop import simulate
+
+    assert auto_substeps(DEFAULT, "paper") == auto_substeps(DEFAULT, "lagrange") == 2
+    # A point-like frame on a long arm, frictionless: the paper model's M22 falls to If near 90 deg and the frame
+    # whips round ~100x faster than Table 1's. Two sub-steps are then 7e-7 rad off; the automatic choice is not.
+    fast = DEFAULT.replace(plant={"If": 4e-3, "mf": 1.0, "rf": 1.0, "g": 1.0, "rw": 0.5, "mw": 1.0, "Iw": 0.25,
+                                  "mu_phi": 0.0, "mu_theta": 0.0})
+    n = auto_substeps(fast, "paper")
+    assert n > 50
+    sc = dataclasses.replace(SCENARIOS["fig7-open-loop"], phi0_rad=1.0, duration_s=1.0)
+    tight = simulate(AnalyticPlant(fast, kind="paper", substeps=8 * n), sc, fast)
+    for plant, bound in ((AnalyticPlant(fast, kind="paper"), 1e-8), (AnalyticPlant(fast, kind="paper", substeps=2), None)):
+        err = np.max(np.abs(simulate(plant, sc, fast).state[:, :2] - tight.state[:, :2]))
+        assert err < 1e-8 if bound else err > 1e-7

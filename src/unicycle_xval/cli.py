@@ -121,7 +121,7 @@ def _main(argv: Sequence[str] | None) -> int:
     try:
         args, params, sim_params = parse(argv)
         tolerances = load_tolerances(args.tolerances)
-        for sim in args.simulator:
+        for sim in [args.reference, *args.simulator]:
             tolerances.for_simulator(sim)
     except (BadInput, ParameterError, ToleranceError) as exc:
         print(f"compare.py: error: {exc}", file=sys.stderr)

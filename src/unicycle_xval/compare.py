@@ -63,6 +63,17 @@ class Tolerances:
         except KeyError:
             raise ToleranceError(f"{self.source}: no tolerance for simulator {simulator!r}") from None
 
+    def for_pair(self, simulator: str, reference: str) -> Tolerance:
+        """The bounds a simulator is held to against ``reference``: the looser of the two simulators' own.
+
+        A reference is trusted only as far as its own tolerance, so ``mujoco`` against ``paper`` is held to the
+        paper model's bar, and the pair (paper, lagrange) gets the same bounds whichever is the reference.
+        Slip is the simulator's own diagnostic and keeps its own bound.
+        """
+        sim, ref = self.for_simulator(simulator), self.for_simulator(reference)
+        limits = {k: v if k == "max_abs_slip_m" else max(v, ref.limits.get(k, v)) for k, v in sim.limits.items()}
+        return sim if limits == dict(sim.limits) else Tolerance(simulator, limits, sim.reason)
+
     def known_for(self, scenario: str, simulator: str, reference: str) -> KnownDiscrepancy | None:
         return next((k for k in self.known if k.covers(scenario, simulator, reference)), None)
 
@@ -237,7 +248,7 @@ class PairResult:
 
 def judge(traj: Trajectory, ref: Trajectory, reference: str, tolerances: Tolerances) -> PairResult:
     """Metrics and verdict of one simulated trajectory against the reference trajectory."""
-    tol = tolerances.for_simulator(traj.simulator)
+    tol = tolerances.for_pair(traj.simulator, reference)
     metrics = error_metrics(traj, ref)
     over = {k: metrics[k] for k, bound in tol.limits.items() if k in metrics and metrics[k] > bound}
     verdict = "flagged" if over else "agree"

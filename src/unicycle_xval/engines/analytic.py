@@ -15,17 +15,41 @@ from ..params import Params
 from ..plant import DynamicsTerms, Observation, Plant
 
 
+#: Largest RK4 sub-step times the plant's fastest rate. Table 1's fastest rate is the velocity one, ~61 1/s, and
+#: at h omega = 0.03 the measured error is 2e-11 rad; the error grows as (h omega)^4, so 0.1 stays below 1e-8.
+OMEGA_H = 0.1
+
+
+def auto_substeps(params: Params, kind: ModelKind) -> int:
+    """Sub-steps per control interval so that h * omega_max <= OMEGA_H (at least 2).
+
+    omega_max bounds the plant's fastest rate over all pitches, with J the smallest eigenvalue of M(phi) at
+    phi = 0 and 90 deg (where the paper model's M22 is smallest): the gravity rate sqrt(mf rf g / J), the
+    friction rate (mu_phi + mu_theta) / J, and the rate at which M changes along the motion, (mf rf^2 / J) times
+    the largest pitch rate a fall can reach, sqrt(4 mf g rf / J).
+    """
+    model = AnalyticModel(params.plant, kind)
+    j = min(float(np.linalg.eigvalsh(model.mass_matrix(np.array([0.0, phi]))).min()) for phi in (0.0, np.pi / 2))
+    p = params.plant
+    omega = max(np.sqrt(p.mf * p.rf * p.g / j), (p.mu_phi + p.mu_theta) / j,
+                p.mf * p.rf**2 / j * np.sqrt(4 * p.mf * p.g * p.rf / j))
+    return max(2, int(np.ceil(params.controller.dt * omega / OMEGA_H)))
+
+
 class AnalyticPlant(Plant):
     """Integrates one :class:`AnalyticModel` with RK4, ``substeps`` steps per control interval.
 
-    Two 0.5 ms steps keep the angle error near 2e-11 rad over the fastest scenario (the fig7 fall), 500 times
-    inside the 1e-8 rad the reference must meet (measured against 64 sub-steps and against DOP853).
+    By default the sub-step is chosen from the plant's fastest time scale (:func:`auto_substeps`): for Table 1
+    that is two 0.5 ms steps, which keep the angle error near 2e-11 rad over the fastest scenario (the fig7
+    fall), 500 times inside the 1e-8 rad the reference must meet (measured against 64 sub-steps and DOP853).
     """
 
     diagnostic_names = ()
 
-    def __init__(self, params: Params, *, kind: ModelKind = "lagrange", substeps: int = 2) -> None:
+    def __init__(self, params: Params, *, kind: ModelKind = "lagrange", substeps: int | None = None) -> None:
         super().__init__(params)
+        if substeps is None:
+            substeps = auto_substeps(params, kind)
         if isinstance(substeps, bool) or not isinstance(substeps, int) or substeps < 1:
             raise ValueError(f"substeps: must be a whole number >= 1, got {substeps!r}")
         self.name = kind
