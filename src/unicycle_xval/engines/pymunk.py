@@ -1,0 +1,229 @@
+"""The ``pymunk`` simulator: the planar unicycle built in Pymunk (Chipmunk2D), the wheel rolling on a ground segment.
+
+There is no model file: the plant is built here from the parameters in use (``models/README.md`` describes it).
+
+- ``wheel``: a dynamic body of mass ``mw`` and moment ``Iw`` with one circle shape (``wheel``) of radius ``rw``,
+  resting on a static ground segment (``ground``) and rolling on it by Coulomb friction, elasticity 0.
+- ``frame``: a dynamic body of mass ``mf`` and moment ``If``, placed at its centre of mass (``center_of_gravity``
+  zero). It has no shape, so it collides with nothing: it swings through the ground (SPEC section 3).
+- ``wheel_hinge``: a pivot joint holding the frame's point ``rf`` below its centre of mass on the wheel's centre.
+- Clamped rig (paper Section 7.1): the wheel body is kinematic and at rest, so only the frame moves.
+
+Pymunk works in maximal coordinates: each body moves freely in the plane (the ``slide_x``, ``slide_z`` and
+``pitch`` joints of the MJCF and URDF models are implicit) and the hinge and the contact are impulse constraints.
+One step moves the positions with the old velocities, then solves the new velocities (first order in the step).
+
+Axes: Pymunk is x right, y up, angles positive anticlockwise as seen with x right and y up. The suite's ``phi`` and
+``theta`` are positive for the rotation that carries the frame top, or rolls the wheel, towards +x: clockwise in
+Pymunk's view. So every angle, angular rate and torque changes sign (:func:`to_pymunk`, :func:`from_pymunk`),
+while the suite's ``x`` is Pymunk's x and "up" is Pymunk's +y.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any, TypeVar
+
+import numpy as np
+import pymunk
+
+from ..dynamics import Actuation, AnalyticModel
+from ..params import Params
+from ..plant import Observation, Plant
+
+#: half the length of the static ground segment [m]; the loop stops a run long before |x| gets there
+GROUND_HALF_LENGTH_M = 1000.0
+#: the Pymunk step [s] over which :meth:`PymunkPlant.accelerations` measures the change of the rates
+PROBE_STEP_S = 1e-6
+
+Bodies = dict[str, pymunk.Body]
+_Value = TypeVar("_Value", float, np.ndarray)
+
+
+def to_pymunk(value: _Value) -> _Value:
+    """An angle [rad], angular rate [rad/s] or torque [N m] in the suite's sense, in Pymunk's (anticlockwise)."""
+    return -value
+
+
+def from_pymunk(value: _Value) -> _Value:
+    """A Pymunk angle [rad], angular rate [rad/s] or torque [N m], in the suite's sense (positive towards +x)."""
+    return -value
+
+
+def _positive_float(name: str, value: object) -> float:
+    if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value) or value <= 0:
+        raise ValueError(f"{name}: must be a finite number > 0, got {value!r}")
+    return float(value)
+
+
+class PymunkPlant(Plant):
+    """The unicycle in a Pymunk space, built from ``params`` (see the module docstring).
+
+    Options (keyword-only), each set for SI units rather than Pymunk's pixel-sized defaults:
+
+    ``substep`` [s], default 1e-4
+        Pymunk step; must divide the control interval ``1/controller.rate_hz``. The error is first order in it.
+    ``iterations``, default 50
+        Impulse-solver passes per step (Pymunk's default is 10). Warm-started runs need few, but a state set
+        afresh (``reset``, :meth:`accelerations`) starts the solver cold: in the first step's accelerations
+        10 passes leave ~0.4 rad/s^2 of error, 20 ~7e-3; from 30 on the step's own truncation (~1e-3 at 1e-6 s)
+        is all that is left. 50 keeps a margin for other parameters.
+    ``collision_slop`` [m], default 1e-5
+        The wheel-ground overlap the contact leaves alone (Pymunk's default 0.1 is sized for pixels: 10 cm
+        here). The wheel starts sunk by exactly this much, so the axle sits ``collision_slop`` below ``rw``;
+        it stays well above the g h^2 = 1e-7 m a step of free fall would open, so the contact never chatters.
+    ``friction``, default 10
+        Coulomb coefficient of the wheel-ground contact; a cap that never binds (the seven scenarios need at
+        most 0.47, in ``fig8-closed-loop-motor``), so the wheel rolls without slip.
+    ``hinge_drift_time`` [s], default 0.01
+        Time constant with which the hinge's positional drift is pulled back (Pymunk's ``error_bias`` is the
+        fraction left after 1 s). Pymunk's default, 10 % per 1/60 s (a game's frame), is 0.16 s and lets the
+        drift reach 0.1 mm in the fig7 fall; 10 ms keeps it near 0.01 mm, yet is 100 steps long, so the
+        correction adds nothing measurable to the accelerations of a state set afresh.
+    """
+
+    diagnostic_names = ("slip_m", "penetration_m", "hinge_gap_m")
+
+    def __init__(self, params: Params, *, substep: float = 1e-4, iterations: int = 50,
+                 collision_slop: float = 1e-5, friction: float = 10.0, hinge_drift_time: float = 0.01,
+                 **unknown: Any) -> None:
+        super().__init__(params)
+        if unknown:
+            name = next(iter(unknown))
+            raise ValueError(f"{name}: unknown option for the pymunk simulator "
+                             "(expected one of: substep, iterations, collision_slop, friction, "
+                             "hinge_drift_time)")
+        self.substep = _positive_float("substep", substep)
+        if isinstance(iterations, bool) or not isinstance(iterations, int) or iterations < 1:
+            raise ValueError(f"iterations: must be a whole number >= 1, got {iterations!r}")
+        self.iterations = iterations
+        self.collision_slop = _positive_float("collision_slop", collision_slop)
+        self.friction = _positive_float("friction", friction)
+        self.hinge_drift_time = _positive_float("hinge_drift_time", hinge_drift_time)
+        if math.exp(-1.0 / self.hinge_drift_time) == 0.0:
+            raise ValueError(f"hinge_drift_time: {hinge_drift_time!r} s is too short for Pymunk's error_bias "
+                             "(exp(-1/hinge_drift_time) underflows); use at least 1.4e-3 s")
+        dt = params.controller.dt
+        n = dt / self.substep
+        if round(n) < 1 or abs(n - round(n)) > 1e-9 * n:
+            raise ValueError(
+                f"substep: {self.substep!r} s does not divide the control interval 1/controller.rate_hz = "
+                f"1/({params.controller.rate_hz!r} Hz) = {dt!r} s a whole number of times"
+            )
+        self.substeps = int(round(n))
+        self._h = dt / self.substeps  # [s]
+        self._motor = False
+        self._clamped = False
+        self.space: pymunk.Space
+        self.bodies: Bodies = {}
+        self.shapes: dict[str, pymunk.Shape] = {}
+        self.constraints: dict[str, pymunk.Constraint] = {}
+        self.reset(np.zeros(4), clamped=False, actuation="paper")
+
+    # --- build -------------------------------------------------------------------------------------------
+    def reset(self, state: np.ndarray, *, clamped: bool, actuation: Actuation) -> None:
+        """Build a fresh space with the plant at ``state`` (no contact or joint impulses carried over)."""
+        AnalyticModel.generalized_force(0.0, actuation)  # validates the name
+        self._motor = actuation == "motor"
+        self._clamped = clamped
+        self.space, self.bodies, self.shapes, self.constraints = self._build(state, clamped)
+
+    def _build(self, state: np.ndarray, clamped: bool) -> tuple[pymunk.Space, Bodies, dict[str, pymunk.Shape],
+                                                                dict[str, pymunk.Constraint]]:
+        """A new space holding the plant at ``state``: (space, bodies, shapes, constraints), each keyed by name."""
+        p = self.params.plant
+        th, ph, thd, phd = (float(v) for v in state)
+        if clamped:
+            th = thd = 0.0
+
+        space = pymunk.Space()
+        space.gravity = (0.0, -p.g)
+        space.iterations = self.iterations
+        space.collision_slop = self.collision_slop
+        # Pymunk's defaults already, set so that no future default can change the physics:
+        space.damping = 1.0  # no velocity damping
+        space.sleep_time_threshold = math.inf  # bodies never fall asleep
+
+        wheel = pymunk.Body(p.mw, p.Iw, body_type=pymunk.Body.KINEMATIC if clamped else pymunk.Body.DYNAMIC)
+        frame = pymunk.Body(p.mf, p.If)
+        # The wheel starts overlapping the ground by the slop: in contact from the first step, with no push-out.
+        # The contact's lever arm is still exactly rw (Chipmunk puts the contact point on the circle).
+        x_axle, y_axle = p.rw * th, (p.rw if clamped else p.rw - self.collision_slop)
+        wheel.position = (x_axle, y_axle)
+        wheel.angle = to_pymunk(th)
+        wheel.velocity = (p.rw * thd, 0.0)  # rolling: x_dot = rw theta_dot
+        wheel.angular_velocity = to_pymunk(thd)
+        # The frame's centre of mass is at the axle + rf (sin phi, cos phi), moving with the axle's velocity
+        # + rf phi_dot (cos phi, -sin phi) (SPEC section 1).
+        frame.position = (x_axle + p.rf * math.sin(ph), y_axle + p.rf * math.cos(ph))
+        frame.angle = to_pymunk(ph)
+        frame.velocity = (p.rw * thd + p.rf * math.cos(ph) * phd, -p.rf * math.sin(ph) * phd)
+        frame.angular_velocity = to_pymunk(phd)
+
+        tyre = pymunk.Circle(wheel, p.rw)
+        ground = pymunk.Segment(space.static_body, (-GROUND_HALF_LENGTH_M, 0.0), (GROUND_HALF_LENGTH_M, 0.0), 0.0)
+        # Pymunk multiplies the two coefficients; elasticity 0 makes the contact perfectly inelastic.
+        tyre.friction, ground.friction = self.friction, 1.0
+        tyre.elasticity = ground.elasticity = 0.0
+
+        hinge = pymunk.PivotJoint(frame, wheel, (0.0, -p.rf), (0.0, 0.0))
+        # Chipmunk pulls a joint's drift back with a bias velocity; error_bias is the fraction left after 1 s.
+        hinge.error_bias = math.exp(-1.0 / self.hinge_drift_time)
+
+        space.add(wheel, frame, tyre, ground, hinge)
+        return space, {"frame": frame, "wheel": wheel}, {"wheel": tyre, "ground": ground}, {"wheel_hinge": hinge}
+
+    # --- step --------------------------------------------------------------------------------------------
+    def advance(self, tau: float) -> None:
+        """Hold ``tau`` [N m] for one control interval, re-applying motor and friction torques every step."""
+        self._run(self.space, self.bodies, tau, self._motor, self._clamped, self._h, self.substeps)
+
+    def _run(self, space: pymunk.Space, bodies: Bodies, tau: float, motor: bool, clamped: bool, h: float,
+             steps: int) -> None:
+        """``steps`` Pymunk steps of ``h`` [s] under the hub torque ``tau`` [N m] and Table 1 friction."""
+        p = self.params.plant
+        frame, wheel = bodies["frame"], bodies["wheel"]
+        wheel_tau = -tau if motor else 0.0  # "paper": the torque on the frame is reacted by the world
+        for _ in range(steps):
+            # Viscous friction on the absolute rates. Pymunk zeroes body.torque after every step.
+            frame.torque = to_pymunk(tau - p.mu_phi * from_pymunk(frame.angular_velocity))
+            if not clamped:
+                wheel.torque = to_pymunk(wheel_tau - p.mu_theta * from_pymunk(wheel.angular_velocity))
+            space.step(h)
+
+    def accelerations(self, state: np.ndarray, tau: float, *, actuation: Actuation, clamped: bool = False,
+                      step: float = PROBE_STEP_S) -> np.ndarray:
+        """(theta_ddot, phi_ddot) [rad/s^2] at ``state`` under ``tau`` [N m], friction included.
+
+        Pymunk has no mass-matrix API: this is the change of the rates over one Pymunk step of ``step`` [s] in a
+        space of its own (the plant's run is left as it was); first order in ``step``.
+        """
+        AnalyticModel.generalized_force(0.0, actuation)  # validates the name
+        step = _positive_float("step", step)
+        space, bodies, _, _ = self._build(state, clamped)
+        before = np.array([bodies["wheel"].angular_velocity, bodies["frame"].angular_velocity])
+        self._run(space, bodies, tau, actuation == "motor", clamped, step, 1)
+        after = np.array([bodies["wheel"].angular_velocity, bodies["frame"].angular_velocity])
+        return from_pymunk((after - before) / step)
+
+    # --- sense -------------------------------------------------------------------------------------------
+    def observe(self) -> Observation:
+        """The state in the suite's coordinates; ``x`` is the wheel centre's Pymunk x [m].
+
+        Diagnostics [m]: ``slip_m`` = x - rw theta, ``penetration_m`` how far the wheel is sunk into the ground,
+        ``hinge_gap_m`` how far the hinge's two anchor points have drifted apart.
+        """
+        p = self.params.plant
+        frame, wheel = self.bodies["frame"], self.bodies["wheel"]
+        hinge = self.constraints["wheel_hinge"]
+        theta = from_pymunk(wheel.angle)
+        state = np.array([theta, from_pymunk(frame.angle), from_pymunk(wheel.angular_velocity),
+                          from_pymunk(frame.angular_velocity)])
+        x = float(wheel.position.x)
+        gap = (frame.local_to_world(hinge.anchor_a) - wheel.local_to_world(hinge.anchor_b)).length
+        diagnostics = {
+            "slip_m": x - p.rw * theta,
+            "penetration_m": 0.0 if self._clamped else p.rw - float(wheel.position.y),
+            "hinge_gap_m": float(gap),
+        }
+        return Observation(state=state, x=x, diagnostics=diagnostics)

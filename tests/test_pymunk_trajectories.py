@@ -1,0 +1,101 @@
+"""``pymunk`` against ``lagrange`` on whole runs: the seven scenarios, other parameters, convergence, the CLI."""
+
+from __future__ import annotations
+
+import csv
+import dataclasses
+import json
+import math
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from unicycle_xval.engines.pymunk import PymunkPlant
+from unicycle_xval.loop import simulate
+from unicycle_xval.params import DEFAULT
+from unicycle_xval.scenarios import SCENARIOS, Scenario
+from unicycle_xval.simulators import make_plant
+from unicycle_xval.trajectory import CSV_HEADER
+
+REPO = Path(__file__).resolve().parents[1]
+#: the issue's bars over each 5 s run
+MAX_PHI_ERR_DEG = 0.05
+MAX_X_ERR_M = 1e-3
+MAX_SLIP_M = 1e-4
+
+
+@pytest.mark.parametrize("scenario", list(SCENARIOS))
+def test_agrees_with_lagrange(run, scenario):
+    sim, ref = run("pymunk", scenario), run("lagrange", scenario)
+    dphi = math.degrees(float(np.max(np.abs(sim.phi - ref.phi))))
+    dx = float(np.max(np.abs(sim.x - ref.x)))
+    slip = float(np.max(np.abs(sim.diagnostics["slip_m"])))
+    assert dphi <= MAX_PHI_ERR_DEG, f"max |dphi| = {dphi:.3g} deg"
+    assert dx <= MAX_X_ERR_M, f"max |dx| = {dx * 1e3:.3g} mm"
+    assert slip < MAX_SLIP_M, f"max |slip| = {slip * 1e3:.3g} mm"
+    # The wheel stays on the ground (never sunk beyond the slop, never lifted) and the hinge stays closed.
+    assert np.all(np.abs(sim.diagnostics["penetration_m"] - (0.0 if SCENARIOS[scenario].clamped else 1e-5)) < 1e-7)
+    assert float(np.max(sim.diagnostics["hinge_gap_m"])) < 2e-5
+
+
+@pytest.mark.parametrize("scenario", [n for n, s in SCENARIOS.items() if s.clamped])
+def test_clamped_runs_keep_the_wheel_still(run, scenario):
+    sim = run("pymunk", scenario)
+    assert np.all(sim.theta == 0.0) and np.all(sim.theta_dot == 0.0) and np.all(sim.x == 0.0)
+
+
+def test_agrees_with_lagrange_not_with_the_published_model(run):
+    """The rigid bodies carry the frame's full kinetic energy: the published M22 is off by ~57 deg in fig7."""
+    sim, paper = run("pymunk", "fig7-open-loop"), run("paper", "fig7-open-loop")
+    assert math.degrees(float(np.max(np.abs(sim.phi - paper.phi)))) > 10.0
+
+
+def test_agrees_with_lagrange_under_other_parameters():
+    """Every plant value and the control rate moved off the defaults; motor actuation, 2 s."""
+    params = DEFAULT.replace(plant={"rw": 0.25, "rf": 0.35, "mw": 8.0, "mf": 20.0, "If": 0.5, "Iw": 0.2,
+                                    "mu_phi": 2.0, "mu_theta": 0.05, "g": 9.7},
+                             controller={"rate_hz": 500.0, "Kp": 1000.0})
+    scenario = Scenario("other-params", "", math.radians(20), control=True, clamped=False, actuation="motor",
+                        duration_s=2.0)
+    sim = simulate(make_plant("pymunk", params), scenario, params)
+    ref = simulate(make_plant("lagrange", params), scenario, params)
+    assert math.degrees(float(np.max(np.abs(sim.phi - ref.phi)))) <= MAX_PHI_ERR_DEG
+    assert float(np.max(np.abs(sim.x - ref.x))) <= MAX_X_ERR_M
+    assert float(np.max(np.abs(sim.x))) > 0.05  # it did roll
+    assert float(np.max(np.abs(sim.diagnostics["slip_m"]))) < MAX_SLIP_M
+
+
+@pytest.mark.parametrize("scenario", ["fig7-open-loop", "fig10-open-loop-clamped", "fig8-closed-loop-motor"])
+def test_error_shrinks_at_first_order_with_the_substep(scenario):
+    """Semi-implicit Euler: halving the substep halves the error against ``lagrange`` (first 1.5 s of the run)."""
+    short = dataclasses.replace(SCENARIOS[scenario], duration_s=1.5)
+    ref = simulate(make_plant("lagrange", DEFAULT), short, DEFAULT)
+    errors = []
+    for substep in (2e-4, 1e-4, 5e-5):
+        sim = simulate(PymunkPlant(DEFAULT, substep=substep), short, DEFAULT)
+        errors.append(float(np.max(np.abs(sim.phi - ref.phi))))
+    orders = [math.log2(a / b) for a, b in zip(errors, errors[1:])]
+    assert all(0.85 <= q <= 1.15 for q in orders), f"errors {errors} rad, orders {orders}"
+
+
+def test_compare_script_writes_every_scenario(tmp_path):
+    """``scripts/compare.py --simulator pymunk`` writes a trajectory and a summary entry for every scenario."""
+    out = tmp_path / "report"
+    proc = subprocess.run([sys.executable, str(REPO / "scripts" / "compare.py"), "--simulator", "pymunk",
+                           "--out", str(out), "--quiet"], capture_output=True, text=True, timeout=300)
+    assert proc.returncode == 0, proc.stdout + proc.stderr
+    n = round(5.0 * DEFAULT.controller.rate_hz)
+    for scenario in SCENARIOS:
+        path = out / "trajectories" / scenario / "pymunk.csv"
+        with path.open(encoding="utf-8") as fh:
+            rows = list(csv.reader(fh))
+        assert ",".join(rows[0]) == CSV_HEADER and len(rows) == n + 2
+    summary = json.loads((out / "summary.json").read_text(encoding="utf-8"))
+    entries = {e["scenario"]: e for e in summary["results"] if e["simulator"] == "pymunk"}
+    assert set(entries) == set(SCENARIOS)
+    for entry in entries.values():
+        assert entry["verdict"] == "agree", entry
+        assert entry["metrics"]["max_abs_phi_err_rad"] <= math.radians(MAX_PHI_ERR_DEG)
