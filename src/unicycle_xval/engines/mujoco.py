@@ -1,0 +1,285 @@
+"""MuJoCo plants ``mujoco`` (ideal rolling constraint) and ``mujoco-contact`` (frictional contact on a floor).
+
+Both are built from ``models/unicycle.xml`` (``models/scene.xml`` adds the floor) through :class:`mujoco.MjSpec`,
+with every plant number replaced by the parameters in use (:func:`build_spec`); the options an attaching model
+would drop (timestep, integrator, contact cone) are set in code (:func:`build_model`).
+
+Generalised coordinates, by joint name: ``slide_x`` = x, ``slide_z`` = axle height - rw (contact only),
+``pitch`` = phi, ``wheel_hinge`` = theta - phi. Ideal rolling: the tendon equality ``rolling`` holds the fixed
+tendon ``slip`` = x - rw theta at zero. Clamped rig (Section 7.1): the equalities ``clamp_x`` and ``clamp_wheel``
+hold x = 0 and theta = 0. Friction (Table 1) on the absolute rates: damping mu_phi on the joint ``pitch`` and
+mu_theta on the fixed tendon ``wheel_absolute`` = theta; RK4 applies both explicitly. Actuation ``paper``: a
+torque on the frame reacted by the world (``xfrc_applied`` on body ``frame``); ``motor``: the actuator
+``hub_motor`` (frame +tau, wheel -tau).
+"""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+from typing import Any
+
+import mujoco
+import numpy as np
+
+from ..dynamics import ACTUATIONS, Actuation
+from ..params import DEFAULT, Params
+from ..plant import DynamicsTerms, Observation, Plant
+
+#: the checked-in model folder, <repo>/models beside src/ (the package is installed editable from a clone)
+MODELS_DIR = Path(__file__).resolve().parents[3] / "models"
+MODEL_FILE = "unicycle.xml"
+SCENE_FILE = "scene.xml"
+
+INTEGRATORS = {"RK4": mujoco.mjtIntegrator.mjINT_RK4, "Euler": mujoco.mjtIntegrator.mjINT_EULER,
+               "implicit": mujoco.mjtIntegrator.mjINT_IMPLICIT,
+               "implicitfast": mujoco.mjtIntegrator.mjINT_IMPLICITFAST}
+CONES = {"elliptic": mujoco.mjtCone.mjCONE_ELLIPTIC, "pyramidal": mujoco.mjtCone.mjCONE_PYRAMIDAL}
+
+#: engine step [s]: 4 RK4 steps per 1 ms control interval (max |dphi| vs lagrange ~1e-7 deg, see models/README)
+DEFAULT_TIMESTEP = 2.5e-4
+#: ratio of the contact's tangential to normal impedance (elliptic cones): 10 halves the creep of 1
+DEFAULT_IMPRATIO = 10.0
+
+
+def model_path(name: str = MODEL_FILE) -> Path:
+    """Path of a checked-in model file (``unicycle.xml`` or ``scene.xml``); a clear error if models/ is gone."""
+    path = MODELS_DIR / name
+    if not path.is_file():
+        raise FileNotFoundError(
+            f"MuJoCo model {name!r} not found at {path}: the MuJoCo simulators load the repository's models/ "
+            "folder, so install the package editable from a clone of the repository (pip install -e .)"
+        )
+    return path
+
+
+def apply_params(spec: mujoco.MjSpec, params: Params) -> None:
+    """Write the plant numbers of ``params`` into ``spec`` in place: masses, inertias, centre-of-mass offset,
+    wheel radius, damping, gravity, and the motor's torque range. Everything is reached by name.
+
+    Inertias off the y axis (which no planar joint sees) are scaled with the one about y, so every valid
+    parameter set gives a valid rigid body.
+    """
+    p = params.plant
+    frame, wheel = spec.body("frame"), spec.body("wheel")
+    frame.pos = [0.0, 0.0, p.rw]  # the body origin is the axle: the wheel touches z = 0 at slide_z = 0
+    frame.mass = p.mf
+    frame.ipos = [0.0, 0.0, p.rf]
+    frame.inertia = _scaled_inertia(frame.inertia, p.If)
+    wheel.mass = p.mw
+    wheel.inertia = _scaled_inertia(wheel.inertia, p.Iw)
+
+    tyre, spoke, rod = spec.geom("tyre"), spec.geom("spoke"), spec.geom("frame_rod")
+    spoke.size = [spoke.size[0] * p.rw / tyre.size[0], spoke.size[1], spoke.size[2]]  # visual
+    tyre.size = [p.rw, tyre.size[1], 0.0]
+    rod.pos, rod.size = [0.0, 0.0, p.rf], [rod.size[0], p.rf, 0.0]  # visual: axle to 2 rf
+
+    # MuJoCo 4 damping is (linear, polynomial terms...): Table 1 friction is linear only.
+    spec.joint("pitch").damping = [p.mu_phi, 0.0, 0.0]
+    spec.tendon("wheel_absolute").damping = [p.mu_theta, 0.0, 0.0]
+    _replace_fixed_tendon(spec, "slip", {"slide_x": 1.0, "pitch": -p.rw, "wheel_hinge": -p.rw})
+    spec.option.gravity = [0.0, 0.0, -p.g]
+    tau_max = params.controller.tau_full_scale
+    spec.actuator("hub_motor").ctrlrange = [-tau_max, tau_max]
+
+
+def _scaled_inertia(inertia: np.ndarray, about_y: float) -> list[float]:
+    """Principal inertias (x, y, z) [kg m^2] with the y one set to ``about_y`` and x, z scaled alike."""
+    scale = about_y / inertia[1]
+    return [inertia[0] * scale, about_y, inertia[2] * scale]
+
+
+def _replace_fixed_tendon(spec: mujoco.MjSpec, name: str, coefs: dict[str, float]) -> None:
+    """Give fixed tendon ``name`` new joint coefficients (an MjsWrap's coefficient is read-only in MjSpec)."""
+    spec.delete(spec.tendon(name))
+    tendon = spec.add_tendon(name=name)
+    for joint, coef in coefs.items():
+        tendon.wrap_joint(joint, coef)
+
+
+def build_spec(params: Params = DEFAULT, *, contact: bool = False) -> mujoco.MjSpec:
+    """The unicycle for ``params`` as an editable :class:`mujoco.MjSpec`.
+
+    ``contact=False``: ``unicycle.xml`` rolling ideally (equality ``rolling`` active), without ``slide_z`` (the
+    axle height is rw for good) and with the tyre's collisions off. ``contact=True``: ``scene.xml``, the wheel
+    on the floor by frictional contact. The solver options are the file's: :func:`build_model` sets them.
+    """
+    spec = mujoco.MjSpec.from_file(str(model_path(SCENE_FILE if contact else MODEL_FILE)))
+    apply_params(spec, params)
+    if not contact:
+        spec.delete(spec.joint("slide_z"))
+        key = spec.key("upright")
+        key.qpos, key.qvel = [0.0, 0.0, 0.0], [0.0, 0.0, 0.0]
+        spec.equality("rolling").active = True
+        tyre = spec.geom("tyre")
+        tyre.contype, tyre.conaffinity = 0, 0
+    return spec
+
+
+def build_model(params: Params = DEFAULT, *, contact: bool = False, timestep: float = DEFAULT_TIMESTEP,
+                integrator: str = "RK4", cone: str = "elliptic",
+                impratio: float = DEFAULT_IMPRATIO) -> mujoco.MjModel:
+    """Compile :func:`build_spec` with the options set in code: ``timestep`` [s], ``integrator``, the contact
+    ``cone`` and ``impratio``, the Newton solver converged to 1e-12, energy computed.
+
+    Every equality (ideal rolling, the clamp) gets the time constant 2 x timestep, the tightest MuJoCo accepts
+    without silently clamping it.
+    """
+    _check_options(timestep=timestep, integrator=integrator, cone=cone, impratio=impratio)
+    spec = build_spec(params, contact=contact)
+    opt = spec.option
+    opt.timestep = float(timestep)
+    opt.integrator = INTEGRATORS[integrator]
+    opt.cone = CONES[cone]
+    opt.impratio = float(impratio)
+    opt.solver = mujoco.mjtSolver.mjSOL_NEWTON
+    opt.tolerance = 1e-12
+    opt.enableflags |= mujoco.mjtEnableBit.mjENBL_ENERGY
+    for eq in spec.equalities:
+        eq.solref = [2.0 * timestep, 1.0]
+    return spec.compile()
+
+
+def _check_options(*, timestep: Any, integrator: Any, cone: Any, impratio: Any) -> None:
+    if isinstance(timestep, bool) or not isinstance(timestep, (int, float)) or not (
+            math.isfinite(timestep) and timestep > 0):
+        raise ValueError(f"timestep: must be a positive number of seconds, got {timestep!r}")
+    if integrator not in INTEGRATORS:
+        raise ValueError(f"integrator: unknown {integrator!r} (expected one of: {', '.join(INTEGRATORS)})")
+    if cone not in CONES:
+        raise ValueError(f"cone: unknown {cone!r} (expected one of: {', '.join(CONES)})")
+    if isinstance(impratio, bool) or not isinstance(impratio, (int, float)) or not (
+            math.isfinite(impratio) and impratio >= 1):
+        raise ValueError(f"impratio: must be a number >= 1, got {impratio!r}")
+
+
+class MujocoPlant(Plant):
+    """The unicycle in MuJoCo, rolling ideally (``contact=False``) or by frictional contact (``contact=True``).
+
+    Options: ``timestep`` [s], which must divide the control interval 1/rate_hz; ``integrator``; for contact
+    the friction ``cone`` and ``impratio`` (see :func:`build_model`). Diagnostics: ``constraint_residual_m``,
+    the largest violation of the active kinematic constraint at the wheel rim [m] (``mujoco``); ``slip_m`` =
+    x - rw theta, ``penetration_m`` = the tyre's depth in the floor and ``traction_ratio`` = |F_t| / F_n, the
+    friction coefficient the contact needs (``mujoco-contact``).
+    """
+
+    def __init__(self, params: Params, *, contact: bool, timestep: float = DEFAULT_TIMESTEP,
+                 integrator: str = "RK4", cone: str = "elliptic", impratio: float = DEFAULT_IMPRATIO,
+                 **unknown: Any) -> None:
+        super().__init__(params)
+        if unknown:
+            raise ValueError(f"{', '.join(sorted(unknown))}: unknown option for the MuJoCo plant (expected: "
+                             "contact, timestep, integrator, cone, impratio)")
+        if not isinstance(contact, bool):
+            raise ValueError(f"contact: must be True or False, got {contact!r}")
+        _check_options(timestep=timestep, integrator=integrator, cone=cone, impratio=impratio)
+        dt = params.controller.dt
+        steps = dt / timestep
+        if round(steps) < 1 or abs(steps - round(steps)) > 1e-9 * steps:
+            raise ValueError(
+                f"timestep: {timestep!r} s does not divide the control interval 1/rate_hz = {dt!r} s "
+                f"(controller.rate_hz = {params.controller.rate_hz!r}) into a whole number of steps"
+            )
+        self.substeps = int(round(steps))
+        self.contact = contact
+        self.name = "mujoco-contact" if contact else "mujoco"
+        self.diagnostic_names = (("slip_m", "penetration_m", "traction_ratio") if contact
+                                 else ("constraint_residual_m",))
+        self.model = build_model(params, contact=contact, timestep=timestep, integrator=integrator, cone=cone,
+                                 impratio=impratio)
+        self.data = mujoco.MjData(self.model)
+        m = self.model
+        joints = ("slide_x", "slide_z", "pitch", "wheel_hinge") if contact else ("slide_x", "pitch", "wheel_hinge")
+        self._qadr = {j: int(m.joint(j).qposadr[0]) for j in joints}
+        self._vadr = {j: int(m.joint(j).dofadr[0]) for j in joints}
+        self._eq = {e: int(m.equality(e).id) for e in ("rolling", "clamp_x", "clamp_wheel")}
+        self._frame = int(m.body("frame").id)
+        self._motor = int(m.actuator("hub_motor").id)
+        self._tyre = int(m.geom("tyre").id)
+        self._key = int(m.key("upright").id)
+        self._force = np.zeros(6)
+        self._probe: mujoco.MjData | None = None  # for terms(), apart from the running data
+        self._motor_actuation = False
+        self._clamped = False
+
+    def reset(self, state: np.ndarray, *, clamped: bool, actuation: Actuation) -> None:
+        if actuation not in ACTUATIONS:
+            raise ValueError(f"actuation: unknown {actuation!r} (expected one of: {', '.join(ACTUATIONS)})")
+        m, d = self.model, self.data
+        mujoco.mj_resetDataKeyframe(m, d, self._key)
+        th, ph, thd, phd = (float(v) for v in state)
+        if clamped:
+            th, thd = 0.0, 0.0
+        rw = self.params.plant.rw
+        q, v = self._qadr, self._vadr
+        d.qpos[q["slide_x"]], d.qpos[q["pitch"]], d.qpos[q["wheel_hinge"]] = rw * th, ph, th - ph
+        d.qvel[v["slide_x"]], d.qvel[v["pitch"]], d.qvel[v["wheel_hinge"]] = rw * thd, phd, thd - phd
+        d.eq_active[self._eq["rolling"]] = not (self.contact or clamped)
+        d.eq_active[self._eq["clamp_x"]] = clamped
+        d.eq_active[self._eq["clamp_wheel"]] = clamped
+        self._motor_actuation = actuation == "motor"
+        self._clamped = clamped
+        mujoco.mj_forward(m, d)
+
+    def advance(self, tau: float) -> None:
+        d = self.data
+        if self._motor_actuation:
+            d.ctrl[self._motor] = tau
+        else:
+            d.xfrc_applied[self._frame, 4] = tau  # torque about +y on the frame, reacted by the world
+        mujoco.mj_step(self.model, d, nstep=self.substeps)
+        # mj_step leaves contacts, sensors and energy from before its last step: bring them to the new state.
+        mujoco.mj_forward(self.model, d)
+
+    def observe(self) -> Observation:
+        d, q, v = self.data, self._qadr, self._vadr
+        x = float(d.qpos[q["slide_x"]])
+        phi = float(d.qpos[q["pitch"]])
+        theta = phi + float(d.qpos[q["wheel_hinge"]])
+        phi_dot = float(d.qvel[v["pitch"]])
+        state = np.array([theta, phi, phi_dot + float(d.qvel[v["wheel_hinge"]]), phi_dot])
+        rw = self.params.plant.rw
+        if self.contact:
+            diags = {"slip_m": x - rw * theta, "penetration_m": -float(d.qpos[q["slide_z"]]),
+                     "traction_ratio": self._traction_ratio()}
+        elif self._clamped:
+            diags = {"constraint_residual_m": max(abs(x), rw * abs(theta))}
+        else:
+            diags = {"constraint_residual_m": abs(x - rw * theta)}
+        return Observation(state=state, x=x, diagnostics=diags)
+
+    def terms(self, state: np.ndarray) -> DynamicsTerms:
+        """MuJoCo's own M (``mj_fullM``), C and G (``qfrc_bias`` with and without velocity) at ``state``, projected
+        onto (theta, phi) through the rolling constraint: ``q_mj = J q`` with ``slide_x = rw theta``, ``pitch =
+        phi``, ``wheel_hinge = theta - phi`` (``slide_z`` = 0), so ``M = J^T M_mj J`` and ``C + G = J^T qfrc_bias``
+        (J is constant). Uses its own MjData, so a run in progress is not disturbed."""
+        m = self.model
+        if self._probe is None:
+            self._probe = mujoco.MjData(m)
+            self._jac = np.zeros((m.nv, 2))
+            rw = self.params.plant.rw
+            for joint, row in (("slide_x", [rw, 0.0]), ("pitch", [0.0, 1.0]), ("wheel_hinge", [1.0, -1.0])):
+                self._jac[self._vadr[joint]] = row
+        d, jac = self._probe, self._jac
+        d.qpos[:] = 0.0
+        d.qpos[[self._qadr[j] for j in ("slide_x", "pitch", "wheel_hinge")]] = jac[
+            [self._vadr[j] for j in ("slide_x", "pitch", "wheel_hinge")]] @ np.asarray(state[:2], dtype=float)
+        d.qvel[:] = 0.0
+        mujoco.mj_forward(m, d)
+        full = np.zeros((m.nv, m.nv))
+        mujoco.mj_fullM(m, d, full)
+        gravity = jac.T @ d.qfrc_bias
+        d.qvel[:] = jac @ np.asarray(state[2:4], dtype=float)
+        mujoco.mj_forward(m, d)
+        return DynamicsTerms(M=jac.T @ full @ jac, C=jac.T @ d.qfrc_bias - gravity, G=gravity)
+
+    def _traction_ratio(self) -> float:
+        """|tangential| / normal force summed over the tyre-floor contacts (0 when airborne)."""
+        m, d, f = self.model, self.data, self._force
+        fn = ft = 0.0
+        for i in range(d.ncon):
+            if self._tyre in d.contact.geom[i]:
+                mujoco.mj_contactForce(m, d, i, f)  # contact frame: normal first
+                fn += f[0]
+                ft += math.hypot(f[1], f[2])
+        return ft / fn if fn > 0.0 else 0.0

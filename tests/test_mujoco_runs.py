@@ -1,0 +1,166 @@
+"""MuJoCo in motion: the seven scenarios against ``lagrange``, energy conservation, and the comparison CLI.
+
+Bars (issue 3): ``mujoco`` max |dphi| <= 1e-3 deg and max |dx| <= 0.01 mm on every scenario, constraint residual
+small; ``mujoco-contact`` within 0.1 deg and 5 mm, slip and penetration recorded. Measured figures are in
+models/README.md.
+"""
+
+from __future__ import annotations
+
+import csv
+import json
+import math
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from unicycle_xval.dynamics import AnalyticModel
+from unicycle_xval.engines.mujoco import MujocoPlant
+from unicycle_xval.params import DEFAULT
+from unicycle_xval.scenarios import SCENARIOS, get_scenario
+from unicycle_xval.trajectory import CSV_HEADER
+
+REPO = Path(__file__).resolve().parents[1]
+DEG = math.pi / 180.0
+
+
+def _errors(run, simulator: str, scenario: str, params=DEFAULT) -> tuple[float, float]:
+    """max |dphi| [deg] and max |dx| [m] of ``simulator`` against ``lagrange``."""
+    tr, ref = run(simulator, scenario, params), run("lagrange", scenario, params)
+    np.testing.assert_array_equal(tr.t, ref.t)
+    return float(np.max(np.abs(tr.phi - ref.phi))) / DEG, float(np.max(np.abs(tr.x - ref.x)))
+
+
+@pytest.mark.parametrize("scenario", SCENARIOS)
+def test_mujoco_agrees_with_lagrange(run, scenario):
+    dphi_deg, dx_m = _errors(run, "mujoco", scenario)
+    assert dphi_deg <= 1e-3, f"max |dphi| = {dphi_deg:.3g} deg"
+    assert dx_m <= 1e-5, f"max |dx| = {dx_m * 1e3:.3g} mm"
+    residual = run("mujoco", scenario).diagnostics["constraint_residual_m"]
+    assert np.max(residual) < 1e-8, f"constraint residual {np.max(residual):.3g} m"  # measured ~1e-9 m
+
+
+@pytest.mark.parametrize("scenario", SCENARIOS)
+def test_mujoco_contact_agrees_with_lagrange(run, scenario):
+    dphi_deg, dx_m = _errors(run, "mujoco-contact", scenario)
+    diags = run("mujoco-contact", scenario).diagnostics
+    slip, pen = np.max(np.abs(diags["slip_m"])), np.max(diags["penetration_m"])
+    assert dphi_deg <= 0.1 and dx_m <= 5e-3, (
+        f"max |dphi| = {dphi_deg:.3g} deg, max |dx| = {dx_m * 1e3:.3g} mm, slip {slip * 1e3:.3g} mm")
+    # the contact settings in force: measured slip <= 7 um, penetration <= 1.4 um (MuJoCo's default contact
+    # softness sinks the tyre 20-40 um and creeps 0.2 mm)
+    assert slip < 1e-4, f"slip {slip:.3g} m"
+    assert 0.0 < pen < 1e-5, f"penetration {pen:.3g} m"
+    assert np.max(diags["traction_ratio"]) < 1.0  # inside the friction cone (mu = 1) throughout
+
+
+def test_mujoco_is_the_rigid_body_not_the_paper(run):
+    """The engine simulates the real bodies: it sides with lagrange and is ~57 deg from paper in the fall."""
+    tr, paper = run("mujoco", "fig7-open-loop"), run("paper", "fig7-open-loop")
+    assert np.max(np.abs(tr.phi - paper.phi)) > 10 * DEG
+
+
+def test_open_loop_frame_falls_through_the_floor(run):
+    """Frame-ground collision is off: in the contact scene the frame swings down and settles at phi = 180 deg."""
+    tr = run("mujoco-contact", "fig7-open-loop")
+    assert abs(tr.phi[-1] - math.pi) < 5 * DEG and np.max(np.abs(tr.phi)) > math.pi
+
+
+@pytest.mark.parametrize("scenario", ["fig8-closed-loop-motor", "fig14-clamped-30deg"])
+def test_nondefault_parameters_run_through(run, scenario):
+    """A changed plant and control rate (2 ms) reach the engine: mujoco still agrees with lagrange."""
+    params = DEFAULT.replace(plant={"rw": 0.25, "rf": 0.42, "mw": 9.0, "mf": 27.0, "If": 0.8, "Iw": 0.21,
+                                    "mu_phi": 2.2, "mu_theta": 0.31, "g": 9.7},
+                             controller={"rate_hz": 500.0, "tau_full_scale": 45.0})
+    dphi_deg, dx_m = _errors(run, "mujoco", scenario, params)
+    assert dphi_deg <= 1e-3 and dx_m <= 1e-5, (dphi_deg, dx_m)
+    # and the parameters matter: the default-parameter run is far away
+    assert np.max(np.abs(run("mujoco", scenario, params).phi[:1001]
+                         - run("mujoco", scenario).phi[::2][:1001])) > 0.1 * DEG
+
+
+def test_energy_is_conserved_without_friction_and_control():
+    """Friction and control off, free wheel, released at 30 deg: MuJoCo's energy drifts < 1e-6 J over 5 s
+    (measured ~4e-8 J) while ~82 J swing between potential and kinetic; it equals the analytic energy."""
+    params = DEFAULT.replace(plant={"mu_phi": 0.0, "mu_theta": 0.0})
+    plant = MujocoPlant(params, contact=False)
+    scenario = get_scenario("fig7-open-loop")
+    plant.reset(scenario.initial_state, clamped=False, actuation="paper")
+    lagrange = AnalyticModel(params.plant, "lagrange")
+    energy, analytic, kinetic = [], [], []
+    for _ in range(scenario.samples(params.controller.rate_hz) + 1):
+        d = plant.data
+        energy.append(d.energy[0] + d.energy[1])
+        kinetic.append(d.energy[1])
+        analytic.append(lagrange.energy(plant.observe().state))
+        plant.advance(0.0)
+    energy, analytic = np.array(energy), np.array(analytic)
+    assert max(kinetic) > 50.0  # the frame really swings (through the floor, to hanging and back)
+    drift = np.max(np.abs(energy - energy[0]))
+    assert drift < 1e-6, f"energy drift {drift:.3g} J"
+    # MuJoCo's potential counts the wheel and the axle height: a constant offset from the analytic one
+    np.testing.assert_allclose(energy - analytic, energy[0] - analytic[0], atol=1e-6)
+
+
+def test_friction_dissipates_at_the_table1_rate():
+    """With friction on and no control the energy falls at exactly mu_theta theta_dot^2 + mu_phi phi_dot^2."""
+    plant = MujocoPlant(DEFAULT, contact=False)
+    plant.reset(np.array([0.0, 30 * DEG, 0.0, 0.0]), clamped=False, actuation="paper")
+    p, h = DEFAULT.plant, DEFAULT.controller.dt
+    energy, power = [], []
+    for _ in range(1001):
+        d = plant.data
+        energy.append(d.energy[0] + d.energy[1])
+        _, _, thd, phd = plant.observe().state
+        power.append(p.mu_theta * thd**2 + p.mu_phi * phd**2)
+        plant.advance(0.0)
+    energy, power = np.array(energy), np.array(power)
+    dissipated = np.concatenate([[0.0], np.cumsum(0.5 * h * (power[1:] + power[:-1]))])  # trapezoid
+    assert dissipated[-1] > 10.0
+    np.testing.assert_allclose(energy[0] - energy, dissipated, atol=1e-3 * dissipated[-1])
+
+
+# --- the comparison CLI (scripts/compare.py, SPEC section 5) ----------------------------------------------
+def _compare(*args: str) -> subprocess.CompletedProcess:
+    return subprocess.run([sys.executable, str(REPO / "scripts" / "compare.py"), "--quiet", *args],
+                          capture_output=True, text=True, timeout=600, cwd=REPO)
+
+
+def test_compare_cli_writes_every_scenario_with_verdicts(tmp_path):
+    out = tmp_path / "report"
+    proc = _compare("--simulator", "mujoco", "--simulator", "mujoco-contact", "--out", str(out))
+    assert proc.returncode == 0, proc.stdout[-2000:] + proc.stderr[-2000:]
+    summary = json.loads((out / "summary.json").read_text())
+    entries = {(e["scenario"], e["simulator"]): e for e in summary["results"]}
+    for scenario in SCENARIOS:
+        for simulator in ("mujoco", "mujoco-contact"):
+            path = out / "trajectories" / scenario / f"{simulator}.csv"
+            with path.open() as fh:
+                assert fh.readline().strip() == CSV_HEADER
+                rows = sum(1 for _ in csv.reader(fh))
+            assert rows == get_scenario(scenario).samples(DEFAULT.controller.rate_hz) + 1
+            entry = entries[(scenario, simulator)]
+            assert entry["verdict"] in {"agree", "flagged"}
+            if simulator == "mujoco":
+                assert entry["verdict"] == "agree", entry
+            elif entry["verdict"] == "flagged":
+                assert "slip" in entry["diagnosis"].lower(), entry
+            assert {"max_abs_phi_err_rad", "rms_phi_err_rad", "max_abs_x_err_m"} <= entry["metrics"].keys()
+
+
+def test_compare_cli_params_file_reaches_the_mujoco_model(tmp_path):
+    """With a --params file both MuJoCo models are rebuilt from it: they still agree with lagrange run under the
+    same file (a model left at Table 1 would be far off: frame mass and radius differ)."""
+    params = tmp_path / "heavy.toml"
+    params.write_text("[plant]\nmf = 25.0\nrw = 0.25\nIw = 0.2\nrf = 0.35\n[controller]\nKp = 1000.0\n")
+    out = tmp_path / "report"
+    proc = _compare("--simulator", "mujoco", "--simulator", "mujoco-contact", "--scenario",
+                    "fig8-closed-loop-motor", "--params", str(params), "--duration", "1", "--out", str(out))
+    assert proc.returncode == 0, proc.stdout[-2000:] + proc.stderr[-2000:]
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["params"]["plant"]["mf"] == 25.0
+    assert {r["simulator"]: r["verdict"] for r in summary["results"]} == {"mujoco": "agree",
+                                                                           "mujoco-contact": "agree"}
