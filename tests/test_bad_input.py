@@ -86,7 +86,8 @@ CASES = [
      {"t.toml": '[simulator.paper]\nmax_abs_phi_err_deg = -1\nreason = "r"\n'},
      "simulator.paper.max_abs_phi_err_deg: must be a finite number > 0"),
     ("tolerance-missing-for-simulator", ["--simulator", "mujoco", "--tolerances", "{tmp}/t.toml"],
-     {"t.toml": '[simulator.paper]\nmax_abs_phi_err_deg = 1\nreason = "r"\n'}, "no tolerance for simulator 'mujoco'"),
+     {"t.toml": '[simulator.lagrange]\nmax_abs_phi_err_deg = 1\nreason = "r"\n'},
+     "no tolerance for simulator 'mujoco'"),
     ("unwritable-out", ["--simulator", "paper", "--scenario", "small-angle-5deg", "--duration", "0.01",
                         "--out", "{tmp}/p.toml/rep"], {"p.toml": ""}, "--out {tmp}/p.toml/rep: cannot create"),
 ]

@@ -52,3 +52,18 @@ def test_a_known_discrepancy_not_seen_is_an_error(tmp_path):
     proc = compare("--simulator", "paper", "--scenario", "fig7-open-loop", "--tolerances", str(tol),
                    "--out", str(tmp_path / "rep"), "--quiet")
     assert proc.returncode == 1 and "UNEXPECTED" in proc.stdout
+
+
+def test_a_ten_percent_heavier_frame_in_an_engine_is_caught(tmp_path):
+    """A deliberate modelling error: MuJoCo built with mf * 1.1 against the default reference."""
+    heavy = tmp_path / "heavy.toml"
+    heavy.write_text("[plant]\nmf = 16.5\n")
+    proc = compare("--simulator", "mujoco", "--simulator-params", f"mujoco={heavy}", "--scenario", "fig8-closed-loop",
+                   "--out", str(tmp_path / "rep"), "--quiet")
+    assert proc.returncode == 1, proc.stderr
+    (result,) = json.loads((tmp_path / "rep" / "summary.json").read_text())["results"]
+    assert result["verdict"] == "flagged" and result["expected_verdict"] == "agree"
+    for term in ("M[theta,theta]", "M[theta,phi]", "M[phi,phi]", "G[phi]"):
+        assert f"{term} differs" in result["diagnosis"], result["diagnosis"]
+    summary = json.loads((tmp_path / "rep" / "summary.json").read_text())
+    assert summary["simulator_params"]["mujoco"]["plant"]["mf"] == 16.5 and summary["params"]["plant"]["mf"] == 15.0

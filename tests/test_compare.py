@@ -113,3 +113,26 @@ def test_a_simulator_with_its_own_parameters_is_flagged_with_the_terms_named():
     for term in ("M[theta,theta]", "M[theta,phi]", "M[phi,phi]", "G[phi]"):
         assert f"{term} differs" in result.diagnosis
     assert "C[phi] differs" not in result.diagnosis  # lagrange has C2 = 0 whatever the mass
+
+
+@pytest.mark.parametrize("simulator", ["mujoco", "mujoco-contact", "pybullet", "pybullet-cylinder"])
+def test_engine_terms_used_by_the_diagnosis_equal_lagrange(simulator):
+    """The engines' own M, C, G (the diagnosis compares them) at random states, projected onto (theta, phi)."""
+    from unicycle_xval.dynamics import AnalyticModel
+    from unicycle_xval.simulators import make_plant
+
+    model = AnalyticModel(DEFAULT.plant, "lagrange")
+    rng = np.random.default_rng(7)
+    with make_plant(simulator, DEFAULT) as plant:
+        for state in rng.uniform([-5, -3, -10, -10], [5, 3, 10, 10], (30, 4)):
+            t = plant.terms(state)
+            np.testing.assert_allclose(t.M, model.mass_matrix(state[:2]), rtol=1e-9, atol=1e-9)
+            np.testing.assert_allclose(t.C, model.bias(state[:2], state[2:]), rtol=1e-9, atol=1e-8)
+            np.testing.assert_allclose(t.G, model.gravity(state[:2]), rtol=1e-9, atol=1e-8)
+
+
+def test_the_cylinder_diagnosis_names_slip_not_the_step(run):
+    result, = compare(["fig8-closed-loop"], ["pybullet-cylinder"], params=DEFAULT).results
+    assert result.verdict == "flagged" and result.as_expected
+    assert "comes from the contact" in result.diagnosis and "The wheel slips" in result.diagnosis
+    assert "refine" not in result.diagnosis

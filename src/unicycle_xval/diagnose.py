@@ -126,6 +126,16 @@ def _first_divergence(result: "PairResult") -> str:
     return "; ".join(parts)
 
 
+def _slip(result: "PairResult", tolerances: "Tolerances") -> tuple[float | None, float | None, float]:
+    """(largest |slip| [m], its tolerance [m] or None, when [s]) for a contact-rolling run; (None, None, 0)."""
+    traj = result.trajectory
+    if traj is None or "slip_m" not in traj.diagnostics:
+        return None, None, 0.0
+    k = int(np.argmax(np.abs(traj.diagnostics["slip_m"])))
+    limit = tolerances.for_simulator(result.simulator).limits.get("max_abs_slip_m")
+    return float(abs(traj.diagnostics["slip_m"][k])), limit, float(traj.t[k])
+
+
 def diagnose(result: "PairResult", ref: Trajectory, tolerances: "Tolerances", *, scenario: Scenario,
              params: Params, sim_params: Params) -> str:
     """A diagnosis of a flagged pair: first divergence, differing terms, slip, and the known explanation."""
@@ -135,21 +145,22 @@ def diagnose(result: "PairResult", ref: Trajectory, tolerances: "Tolerances", *,
         terms = term_differences(sim, ref_plant, ref)
         if terms is None:
             terms = acceleration_differences(sim, ref_plant, ref, scenario.actuation)
+    slip, slip_limit, slip_at = _slip(result, tolerances)
+    slips = slip is not None and slip_limit is not None and slip > slip_limit
     if terms:
         rows = " (the wheel is clamped, so only the phi row acts)" if scenario.clamped else ""
         sentences.append("model-level difference along the reference trajectory" + rows + ": " + "; ".join(terms))
-    elif terms is not None:
+    elif terms is not None and not slips:
         sentences.append("the equations of motion agree term by term along the reference trajectory, so the "
                          "difference comes from integration or constraint handling: refine the engine's step")
-
-    slip = result.metrics.get("max_abs_slip_m")
-    if slip is not None:
-        limit = tolerances.for_simulator(result.simulator).limits.get("max_abs_slip_m")
-        traj = result.trajectory
-        k = int(np.argmax(np.abs(traj.diagnostics["slip_m"]))) if traj is not None else 0
-        verdict = "beyond" if limit is not None and slip > limit else "within"
-        sentences.append(f"the wheel slips: |x - rw theta| reaches {slip * 1e3:.3g} mm at t = {traj.t[k]:.3f} s "
-                         f"({verdict} the {limit * 1e3 if limit else float('nan'):.3g} mm slip tolerance)")
+    elif terms is not None:
+        sentences.append("the equations of motion agree term by term along the reference trajectory, so the "
+                         "difference comes from the contact, not the model")
+    if slips:
+        sentences.append(f"the wheel slips: |x - rw theta| reaches {slip * 1e3:.3g} mm at t = {slip_at:.3f} s, "
+                         f"beyond the {slip_limit * 1e3:.3g} mm slip tolerance")
+    elif slip is not None:
+        sentences.append(f"the wheel rolls without slipping (|x - rw theta| <= {slip * 1e3:.3g} mm)")
 
     known = tolerances.known_for(result.scenario, result.simulator, result.reference)
     if known is not None:

@@ -1,0 +1,134 @@
+"""Convergence study: refine each engine's step and measure how fast its error against the reference falls.
+
+For each simulator the step is halved a few times on one scenario; the error is the largest |phi - phi_ref|
+against the ``lagrange`` model integrated far more finely than any engine (RK4 with 64 sub-steps per interval).
+The measured order is the log-log slope between successive steps, reported beside the integrator's theoretical
+order, with the run time of each setting: the speed-accuracy curve of every engine.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import time
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any, Sequence
+
+import numpy as np
+
+from .loop import simulate
+from .params import Params
+from .scenarios import SCENARIOS
+from .simulators import make_plant
+
+#: Errors below this [rad] are round-off (float64 angles summed over thousands of steps): not used for the order.
+ROUND_OFF_RAD = 1e-13
+
+
+@dataclass(frozen=True)
+class Study:
+    """How to refine one simulator: the option that sets its step, the steps [s], the theoretical order."""
+
+    simulator: str
+    option: str  # keyword of the plant that sets the step; "substeps" takes a count per control interval
+    steps_s: tuple[float, ...]
+    order: int
+    integrator: str
+
+    def options(self, step: float, params: Params) -> dict[str, Any]:
+        if self.option == "substeps":
+            return {"substeps": int(round(params.controller.dt / step))}
+        return {self.option: step}
+
+
+STUDIES: dict[str, Study] = {s.simulator: s for s in (
+    Study("lagrange", "substeps", (1e-3, 5e-4, 2.5e-4, 1.25e-4), 4, "classic RK4"),
+    Study("mujoco", "timestep", (1e-3, 5e-4, 2.5e-4, 1.25e-4), 4, "MuJoCo RK4"),
+    Study("pybullet", "timestep", (5e-4, 2.5e-4, 1.25e-4, 6.25e-5), 1, "Bullet semi-implicit Euler"),
+    Study("pymunk", "substep", (5e-4, 2.5e-4, 1.25e-4, 6.25e-5), 1, "Chipmunk semi-implicit Euler"),
+)}
+
+
+@dataclass
+class Point:
+    step_s: float
+    max_abs_phi_err_rad: float
+    run_time_s: float
+
+
+@dataclass
+class Curve:
+    study: Study
+    points: list[Point]
+
+    @property
+    def orders(self) -> list[float | None]:
+        """Slope of log(error) against log(step) between successive points (None near round-off)."""
+        out: list[float | None] = []
+        for a, b in zip(self.points, self.points[1:]):
+            if min(a.max_abs_phi_err_rad, b.max_abs_phi_err_rad) <= ROUND_OFF_RAD:
+                out.append(None)
+            else:
+                out.append(math.log(a.max_abs_phi_err_rad / b.max_abs_phi_err_rad) / math.log(a.step_s / b.step_s))
+        return out
+
+    @property
+    def measured_order(self) -> float | None:
+        """Least-squares slope over the points above round-off (None if fewer than two)."""
+        pts = [p for p in self.points if p.max_abs_phi_err_rad > ROUND_OFF_RAD]
+        if len(pts) < 2:
+            return None
+        x = np.log([p.step_s for p in pts])
+        y = np.log([p.max_abs_phi_err_rad for p in pts])
+        return float(np.polyfit(x, y, 1)[0])
+
+
+def study(simulator: str, *, scenario: str = "fig8-closed-loop-motor", duration_s: float = 1.5,
+          params: Params, steps_s: Sequence[float] | None = None) -> Curve:
+    """Run ``simulator`` at each step on ``scenario`` (shortened to ``duration_s``) and measure its error."""
+    spec = STUDIES[simulator]
+    if steps_s is not None:
+        spec = dataclasses.replace(spec, steps_s=tuple(steps_s))
+    sc = dataclasses.replace(SCENARIOS[scenario], duration_s=duration_s)
+    with make_plant("lagrange", params, substeps=64) as ref_plant:
+        ref = simulate(ref_plant, sc, params)
+    points = []
+    for step in spec.steps_s:
+        t0 = time.perf_counter()
+        with make_plant(simulator, params, **spec.options(step, params)) as plant:
+            traj = simulate(plant, sc, params)
+        elapsed = time.perf_counter() - t0
+        points.append(Point(step, float(np.max(np.abs(traj.phi - ref.phi))), elapsed))
+    return Curve(spec, points)
+
+
+def plot(curves: Sequence[Curve], path: Path, *, scenario: str) -> None:
+    """Error against step (log-log, with the theoretical slopes) and error against run time."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, (ax, bx) = plt.subplots(1, 2, figsize=(12, 5), constrained_layout=True)
+    for c in curves:
+        h = np.array([p.step_s for p in c.points])
+        e = np.degrees([max(p.max_abs_phi_err_rad, 1e-16) for p in c.points])
+        measured = c.measured_order
+        label = f"{c.study.simulator} ({c.study.integrator}): measured {measured:.2f}, theory {c.study.order}" \
+            if measured is not None else f"{c.study.simulator}: at round-off"
+        line, = ax.loglog(h * 1e3, e, "o-", label=label)
+        ax.loglog(h * 1e3, e[-1] * (h / h[-1]) ** c.study.order, ":", color=line.get_color(), lw=1)
+        bx.loglog([p.run_time_s for p in c.points], e, "o-", color=line.get_color(), label=c.study.simulator)
+    ax.set_xlabel("engine step h [ms]")
+    ax.set_ylabel("max |φ − φ_ref| [deg]")
+    ax.set_title(f"Convergence on {scenario} (dotted: theoretical order)")
+    ax.legend(fontsize=8)
+    ax.grid(alpha=0.3, which="both")
+    bx.set_xlabel("run time [s]")
+    bx.set_ylabel("max |φ − φ_ref| [deg]")
+    bx.set_title("Speed against accuracy")
+    bx.legend(fontsize=8)
+    bx.grid(alpha=0.3, which="both")
+    fig.savefig(path, dpi=100)
+    plt.close(fig)
