@@ -90,9 +90,9 @@ def term_differences(sim: Plant, ref_plant: Plant, ref: Trajectory) -> list[str]
             continue
         shape = growth_shape(diff, phi, phi_dot)
         found.append(
-            f"{entry} differs by up to {abs(diff[worst]):.3g} {_UNITS[kind]} "
-            f"({abs(diff[worst]) / scale[kind]:.1%} of the largest {kind} term, at phi = "
-            f"{math.degrees(phi[worst]):.1f} deg)" + (f", growing as {shape}" if shape else "")
+            f"{entry} differs by up to {abs(diff[worst]):.3g} {_UNITS[kind]} at phi = {math.degrees(phi[worst]):.1f} "
+            f"deg (the reference's {kind} terms reach {scale[kind]:.3g} {_UNITS[kind]})"
+            + (f", growing as {shape}" if shape else "")
         )
     return found
 
@@ -164,5 +164,5 @@ def diagnose(result: "PairResult", ref: Trajectory, tolerances: "Tolerances", *,
 
     known = tolerances.known_for(result.scenario, result.simulator, result.reference)
     if known is not None:
-        sentences.append("known discrepancy: " + known.explanation)
+        sentences.append("known discrepancy: " + known.explanation.rstrip("."))
     return ". ".join(s[0].upper() + s[1:] for s in sentences) + "."

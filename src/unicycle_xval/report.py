@@ -106,7 +106,10 @@ def _scenario_table(results: list[PairResult]) -> tuple[list[str], list[list[str
 
 
 def _md_table(head: list[str], rows: list[list[str]]) -> list[str]:
-    return ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)] + ["| " + " | ".join(r) + " |" for r in rows]
+    def line(cells: list[str]) -> str:
+        return "| " + " | ".join(c.replace("|", "\\|") for c in cells) + " |"
+
+    return [line(head), "|" + "---|" * len(head)] + [line(r) for r in rows]
 
 
 def _html_table(head: list[str], rows: list[list[str]], colours: list[str] | None = None) -> str:
