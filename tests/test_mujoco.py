@@ -299,12 +299,14 @@ def test_reset_and_observe_round_trip(variant):
 
 @pytest.mark.parametrize("variant", VARIANTS)
 def test_sensors_report_the_suites_coordinates(variant):
-    """The named sensors a controller would read agree with the observation after every control interval."""
+    """The named sensors a controller would read agree with the observation after every control interval
+    (the adapter reads qpos and qvel; sensors are evaluated by mj_forward, as a user of the model would)."""
     plant = make_plant(variant, DEFAULT)
     plant.reset(np.array([0.0, 0.5, 0.0, 0.0]), clamped=False, actuation="motor")
     d = plant.data
     for _ in range(50):
         plant.advance(3.0)
+        mujoco.mj_forward(plant.model, d)
         obs = plant.observe()
         sensed = [d.sensor(n).data[0] for n in ("wheel_angle", "frame_pitch", "wheel_rate", "frame_pitch_rate")]
         np.testing.assert_allclose(sensed, obs.state, rtol=0, atol=1e-12)

@@ -28,9 +28,14 @@ class SimulationFailed(RuntimeError):
 
 
 def _check_sane(plant: Plant, scenario: Scenario, t: float, state: np.ndarray, x: float) -> None:
+    th, ph, thd, phd = state
+    # Fast path (every sample): comparisons with NaN are False, so a NaN rate or x falls through to the detail.
+    if (abs(thd) <= SANE_LIMITS["theta_dot"] and abs(phd) <= SANE_LIMITS["phi_dot"] and abs(x) <= SANE_LIMITS["x"]
+            and math.isfinite(th) and math.isfinite(ph)):
+        return
     if not (np.all(np.isfinite(state)) and math.isfinite(x)):
         raise SimulationFailed(plant.name, scenario.name, t, state, "non-finite state")
-    for name, value in (("theta_dot", state[2]), ("phi_dot", state[3]), ("x", x)):
+    for name, value in (("theta_dot", thd), ("phi_dot", phd), ("x", x)):
         if abs(value) > SANE_LIMITS[name]:
             raise SimulationFailed(plant.name, scenario.name, t, state,
                                    f"|{name}| = {abs(value):.3g} exceeds {SANE_LIMITS[name]:g}")
@@ -64,9 +69,12 @@ def simulate(plant: Plant, scenario: Scenario, params: Params) -> Trajectory:
         x[k] = obs.x
         for name in diags:
             diags[name][k] = obs.diagnostics[name]
+        tau_k = 0.0
         if controller is not None:
-            u[k], tau[k] = controller.update(obs.state[1])
+            # Python floats, not numpy scalars: the engines' inner loops run several times faster on them.
+            u[k], tau_k = controller.update(float(obs.state[1]))
+            tau[k] = tau_k
         if k < n:
-            plant.advance(tau[k])
+            plant.advance(tau_k)
     return Trajectory(t=t, state=state, x=x, u=u, tau=tau, scenario=scenario.name, simulator=plant.name,
                       diagnostics=diags)

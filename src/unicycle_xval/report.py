@@ -22,6 +22,9 @@ from .compare import Comparison, PairResult  # noqa: E402
 from .outputs import package_versions  # noqa: E402
 from .params import PlantParams, ControllerParams  # noqa: E402
 
+#: Points per plotted line: at 90 dpi a 9-inch axis has ~800 pixels, so more only costs time.
+PLOT_POINTS = 1000
+
 _MARK = {"agree": "agree", "flagged": "FLAGGED", "failed": "FAILED"}
 _COLOURS = {"agree": "#d9f2d9", "flagged": "#ffe0b3", "failed": "#f4b6b6"}
 
@@ -42,6 +45,17 @@ def _fmt(value: float | None, scale: float = 1.0, spec: str = ".3g") -> str:
     return "—" if value is None else format(value * scale, spec)
 
 
+def _stride(n: int) -> int:
+    return max(1, -(-n // PLOT_POINTS))
+
+
+def _envelope(values: np.ndarray, step: int) -> np.ndarray:
+    """The largest value in each block of ``step`` samples, so a thinned error curve keeps its peaks."""
+    n = len(values) // step * step
+    head = values[:n].reshape(-1, step).max(axis=1)
+    return np.append(head, values[n:].max()) if n < len(values) else head
+
+
 def _plots(comparison: Comparison, scenario: str, results: list[PairResult], folder: Path) -> list[Path]:
     sc = comparison.scenarios[scenario]
     ref = comparison.references[scenario]
@@ -49,13 +63,15 @@ def _plots(comparison: Comparison, scenario: str, results: list[PairResult], fol
                                             if r.trajectory is not None and r.simulator != comparison.reference]
     fig_no = f" — {sc.figure}" if sc.figure else ""
 
-    fig, axes = plt.subplots(3, 1, figsize=(9, 8), sharex=True, constrained_layout=True)
+    k = _stride(len(ref))
+    fig, axes = plt.subplots(3, 1, figsize=(9, 8), sharex=True)
+    fig.subplots_adjust(left=0.1, right=0.97, top=0.95, bottom=0.07, hspace=0.12)
     for name, traj in runs:
         style = {"color": "black", "lw": 2.2, "zorder": 1} if name == comparison.reference else {"lw": 1.2}
         label = f"{name} (reference)" if name == comparison.reference else name
-        axes[0].plot(traj.t, np.degrees(traj.phi), label=label, **style)
-        axes[1].plot(traj.t, traj.x, label=label, **style)
-        axes[2].plot(traj.t, traj.u, label=label, **style)
+        axes[0].plot(traj.t[::k], np.degrees(traj.phi[::k]), label=label, **style)
+        axes[1].plot(traj.t[::k], traj.x[::k], label=label, **style)
+        axes[2].plot(traj.t[::k], traj.u[::k], label=label, **style)
     axes[0].set_ylabel("frame pitch φ [deg]")
     axes[1].set_ylabel("axle position x [m]")
     axes[2].set_ylabel("control signal u [V]")
@@ -68,11 +84,13 @@ def _plots(comparison: Comparison, scenario: str, results: list[PairResult], fol
     fig.savefig(response, dpi=90)
     plt.close(fig)
 
-    fig, axes = plt.subplots(2, 1, figsize=(9, 6), sharex=True, constrained_layout=True)
+    fig, axes = plt.subplots(2, 1, figsize=(9, 6), sharex=True)
+    fig.subplots_adjust(left=0.1, right=0.97, top=0.94, bottom=0.09, hspace=0.1)
     floor = 1e-14
+    t = ref.t[::k]
     for name, traj in runs[1:]:
-        axes[0].semilogy(traj.t, np.maximum(np.degrees(np.abs(traj.phi - ref.phi)), floor), lw=1.1, label=name)
-        axes[1].semilogy(traj.t, np.maximum(np.abs(traj.x - ref.x), floor), lw=1.1, label=name)
+        for ax, err in ((axes[0], np.degrees(np.abs(traj.phi - ref.phi))), (axes[1], np.abs(traj.x - ref.x))):
+            ax.semilogy(t, np.maximum(_envelope(err, k), floor)[: len(t)], lw=1.1, label=name)
     axes[0].set_ylabel("|φ − φ_ref| [deg]")
     axes[1].set_ylabel("|x − x_ref| [m]")
     axes[1].set_xlabel("time t [s]")

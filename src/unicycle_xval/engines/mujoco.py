@@ -227,9 +227,9 @@ class MujocoPlant(Plant):
             d.ctrl[self._motor] = tau
         else:
             d.xfrc_applied[self._frame, 4] = tau  # torque about +y on the frame, reacted by the world
+        # qpos and qvel are the new state; contacts, sensors and energy stay those of the last step's start
+        # (0.25 ms old), which is all the traction diagnostic needs: no extra mj_forward in the hot loop.
         mujoco.mj_step(self.model, d, nstep=self.substeps)
-        # mj_step leaves contacts, sensors and energy from before its last step: bring them to the new state.
-        mujoco.mj_forward(self.model, d)
 
     def observe(self) -> Observation:
         d, q, v = self.data, self._qadr, self._vadr

@@ -182,13 +182,16 @@ class PymunkPlant(Plant):
              steps: int) -> None:
         """``steps`` Pymunk steps of ``h`` [s] under the hub torque ``tau`` [N m] and Table 1 friction."""
         p = self.params.plant
+        mu_phi, mu_theta = p.mu_phi, p.mu_theta
         frame, wheel = bodies["frame"], bodies["wheel"]
-        wheel_tau = -tau if motor else 0.0  # "paper": the torque on the frame is reacted by the world
+        frame_tau = to_pymunk(tau)
+        wheel_tau = to_pymunk(-tau if motor else 0.0)  # "paper": the torque on the frame is reacted by the world
         for _ in range(steps):
-            # Viscous friction on the absolute rates. Pymunk zeroes body.torque after every step.
-            frame.torque = to_pymunk(tau - p.mu_phi * from_pymunk(frame.angular_velocity))
+            # Viscous friction on the absolute rates, -mu omega: the same in either sense of rotation, so it is
+            # written in Pymunk's. Pymunk zeroes body.torque after every step.
+            frame.torque = frame_tau - mu_phi * frame.angular_velocity
             if not clamped:
-                wheel.torque = to_pymunk(wheel_tau - p.mu_theta * from_pymunk(wheel.angular_velocity))
+                wheel.torque = wheel_tau - mu_theta * wheel.angular_velocity
             space.step(h)
 
     def accelerations(self, state: np.ndarray, tau: float, *, actuation: Actuation, clamped: bool = False,

@@ -1,0 +1,198 @@
+#!/usr/bin/env python3
+"""Benchmarks (not tests): every figure a ratio of two timings taken side by side in this one run.
+
+1. Harness overhead per engine: a closed-loop scenario through the plant contract and the PD loop, against a
+   bare loop that steps the same engine the same number of times with the same settings (target <= 1.10x).
+2. The analytic reference against MuJoCo on the same scenario (target <= 0.5x), with its accuracy.
+3. The whole default comparison (simulate, judge, diagnose, plot, write) against the sum of its simulators'
+   own run times (target <= 1.3x).
+4. Sweep throughput, serial against a process pool on every core (target: parallel efficiency >= 80 %).
+
+Each figure is the median of ``--repeats`` runs, A and B interleaved so that machine noise hits both alike.
+Prints a table and writes ``--out`` (JSON).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import platform
+import statistics
+import sys
+import tempfile
+import time
+from concurrent.futures import ProcessPoolExecutor
+from pathlib import Path
+
+import numpy as np
+
+from unicycle_xval.compare import compare
+from unicycle_xval.loop import simulate
+from unicycle_xval.outputs import package_versions, write_outputs
+from unicycle_xval.params import DEFAULT
+from unicycle_xval.scenarios import SCENARIOS
+from unicycle_xval.simulators import SIMULATORS, make_plant
+from unicycle_xval.sweep import SweepConfig, grid, run_sweep
+
+SCENARIO = SCENARIOS["fig8-closed-loop-motor"]
+
+
+# --- bare loops: the engine calls one control interval needs, and nothing of ours --------------------------
+def _bare_analytic(plant, n: int) -> None:
+    for _ in range(n):
+        plant.advance(1.0)
+
+
+def _bare_mujoco(plant, n: int) -> None:
+    import mujoco
+
+    m, d = plant.model, plant.data
+    d.ctrl[:] = 1.0
+    for _ in range(n):
+        mujoco.mj_step(m, d, nstep=plant.substeps)
+
+
+def _bare_pybullet(plant, n: int) -> None:
+    import pybullet as pb
+
+    cid, body = plant.client, plant.body
+    idx = [plant.joints["pitch"], plant.joints["wheel_hinge"]]
+    mu_phi, mu_theta = plant.params.plant.mu_phi, plant.params.plant.mu_theta
+    for _ in range(n * plant.substeps):  # friction on the absolute rates needs the rates every step
+        (_, phd, _, _), (_, hd, _, _) = pb.getJointStates(body, idx, physicsClientId=cid)
+        q_hinge = -mu_theta * (phd + hd) - 1.0
+        pb.setJointMotorControlArray(body, idx, pb.TORQUE_CONTROL, forces=[q_hinge + 1.0 - mu_phi * phd, q_hinge],
+                                     physicsClientId=cid)
+        pb.stepSimulation(physicsClientId=cid)
+
+
+def _bare_pymunk(plant, n: int) -> None:
+    frame, wheel = plant.bodies["frame"], plant.bodies["wheel"]
+    space, h = plant.space, plant._h
+    mu_phi, mu_theta = plant.params.plant.mu_phi, plant.params.plant.mu_theta
+    for _ in range(n * plant.substeps):  # Pymunk zeroes body torques after every step
+        frame.torque = -(1.0 + mu_phi * frame.angular_velocity)
+        wheel.torque = -(-1.0 + mu_theta * wheel.angular_velocity)
+        space.step(h)
+
+
+BARE = {"lagrange": _bare_analytic, "mujoco": _bare_mujoco, "mujoco-contact": _bare_mujoco,
+        "pybullet": _bare_pybullet, "pymunk": _bare_pymunk}
+
+
+def _timed(fn) -> float:
+    t0 = time.perf_counter()
+    fn()
+    return time.perf_counter() - t0
+
+
+def _interleaved(repeats: int, **fns) -> dict[str, float]:
+    """Median time of each function, run in turn ``repeats`` times."""
+    times: dict[str, list[float]] = {k: [] for k in fns}
+    for _ in range(repeats):
+        for k, fn in fns.items():
+            times[k].append(_timed(fn))
+    return {k: statistics.median(v) for k, v in times.items()}
+
+
+def harness_overhead(repeats: int) -> dict[str, dict[str, float]]:
+    n = SCENARIO.samples(DEFAULT.controller.rate_hz)
+    out = {}
+    for name, bare in BARE.items():
+        plant = make_plant(name, DEFAULT)
+
+        def harness():
+            simulate(plant, SCENARIO, DEFAULT)
+
+        def engine():
+            plant.reset(SCENARIO.initial_state, clamped=False, actuation="motor")
+            bare(plant, n)
+
+        t = _interleaved(repeats, harness=harness, bare=engine)
+        plant.close()
+        out[name] = {"harness_s": t["harness"], "bare_s": t["bare"], "ratio": t["harness"] / t["bare"]}
+    return out
+
+
+def reference_vs_mujoco(repeats: int) -> dict[str, float]:
+    lagrange, mujoco = make_plant("lagrange", DEFAULT), make_plant("mujoco", DEFAULT)
+    t = _interleaved(repeats, lagrange=lambda: simulate(lagrange, SCENARIO, DEFAULT),
+                     mujoco=lambda: simulate(mujoco, SCENARIO, DEFAULT))
+    tight = simulate(make_plant("lagrange", DEFAULT, substeps=64), SCENARIO, DEFAULT)
+    err = float(np.max(np.abs(simulate(lagrange, SCENARIO, DEFAULT).state[:, :2] - tight.state[:, :2])))
+    return {"lagrange_s": t["lagrange"], "mujoco_s": t["mujoco"], "ratio": t["lagrange"] / t["mujoco"],
+            "lagrange_error_rad": err}
+
+
+def compare_overhead(repeats: int) -> dict[str, float]:
+    runs = []
+    for _ in range(repeats):
+        with tempfile.TemporaryDirectory() as tmp:
+            t0 = time.perf_counter()
+            comparison = compare(list(SCENARIOS), list(SIMULATORS), params=DEFAULT)
+            write_outputs(comparison, Path(tmp) / "rep")
+            total = time.perf_counter() - t0
+        # the simulators' own time: every pair's run, and each scenario's reference run
+        sims = sum(r.run_time_s for r in comparison.results)
+        ref_runs = [_timed(lambda sc=sc: simulate(make_plant("lagrange", DEFAULT), SCENARIOS[sc], DEFAULT))
+                    for sc in SCENARIOS]
+        runs.append((total, sims + sum(ref_runs)))
+    total, sims = statistics.median(r[0] for r in runs), statistics.median(r[1] for r in runs)
+    return {"whole_run_s": total, "simulators_s": sims, "ratio": total / sims}
+
+
+def sweep_scaling(points: int, workers: int) -> dict[str, float]:
+    config = SweepConfig(("mujoco",), duration_s=1.0, params=DEFAULT)
+    pts = grid(list(np.linspace(-30, 30, points // 4)), Kp=[400.0, 800.0, 1200.0, 1600.0])
+    with ProcessPoolExecutor(max_workers=workers) as pool:
+        run_sweep(config, pts[:workers], executor=pool)  # start the workers and import the engines first
+        t_par = _timed(lambda: run_sweep(config, pts, executor=pool))
+    t_ser = _timed(lambda: run_sweep(config, pts))
+    speedup = t_ser / t_par
+    return {"points": len(pts), "workers": workers, "serial_runs_per_s": len(pts) / t_ser,
+            "parallel_runs_per_s": len(pts) / t_par, "speedup": speedup, "efficiency": speedup / workers}
+
+
+def main() -> int:
+    p = argparse.ArgumentParser(prog="bench.py", description=__doc__.split("\n\n")[0])
+    p.add_argument("--repeats", type=int, default=5)
+    p.add_argument("--sweep-points", type=int, default=80)
+    p.add_argument("--workers", type=int, default=os.cpu_count() or 1)
+    p.add_argument("--out", default="reports/bench.json")
+    args = p.parse_args()
+
+    results = {"machine": {"cpus": os.cpu_count(), "python": platform.python_version(),
+                           "platform": platform.platform()}, "versions": package_versions()}
+    print("harness overhead (closed loop through the plant contract / bare engine loop), target <= 1.10x",
+          file=sys.stderr)
+    results["harness_overhead"] = harness_overhead(args.repeats)
+    print("analytic reference / mujoco, target <= 0.5x", file=sys.stderr)
+    results["reference_vs_mujoco"] = reference_vs_mujoco(args.repeats)
+    print("whole comparison / its simulators, target <= 1.3x", file=sys.stderr)
+    results["compare_overhead"] = compare_overhead(max(1, args.repeats // 2))
+    print("sweep serial vs process pool, target efficiency >= 80 %", file=sys.stderr)
+    results["sweep"] = sweep_scaling(args.sweep_points, args.workers)
+
+    print(f"\n{'figure':52s} {'ratio':>8s} {'target':>8s}")
+    for name, r in results["harness_overhead"].items():
+        print(f"{'harness overhead, ' + name:52s} {r['ratio']:7.3f}x {'<= 1.10':>8s}   "
+              f"({r['harness_s'] * 1e3:.0f} ms vs {r['bare_s'] * 1e3:.0f} ms)")
+    r = results["reference_vs_mujoco"]
+    print(f"{'analytic reference / mujoco (fig8-closed-loop-motor)':52s} {r['ratio']:7.3f}x {'<= 0.5':>8s}   "
+          f"({r['lagrange_s'] * 1e3:.0f} ms vs {r['mujoco_s'] * 1e3:.0f} ms; error {r['lagrange_error_rad']:.1e} rad)")
+    r = results["compare_overhead"]
+    print(f"{'whole compare.py run / sum of simulator runs':52s} {r['ratio']:7.3f}x {'<= 1.3':>8s}   "
+          f"({r['whole_run_s']:.1f} s vs {r['simulators_s']:.1f} s)")
+    r = results["sweep"]
+    print(f"{'sweep parallel efficiency on ' + str(r['workers']) + ' processes':52s} {r['efficiency']:7.1%} "
+          f"{'>= 80%':>8s}   ({r['serial_runs_per_s']:.1f} vs {r['parallel_runs_per_s']:.1f} runs/s)")
+    out = Path(args.out)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    out.write_text(json.dumps(results, indent=2) + "\n")
+    print(f"wrote {out}", file=sys.stderr)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
