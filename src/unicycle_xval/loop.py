@@ -27,18 +27,15 @@ class SimulationFailed(RuntimeError):
         )
 
 
-def _check_sane(plant: Plant, scenario: Scenario, t: float, state: np.ndarray, x: float) -> None:
-    th, ph, thd, phd = state
-    # Fast path (every sample): comparisons with NaN are False, so a NaN rate or x falls through to the detail.
-    if (abs(thd) <= SANE_LIMITS["theta_dot"] and abs(phd) <= SANE_LIMITS["phi_dot"] and abs(x) <= SANE_LIMITS["x"]
-            and math.isfinite(th) and math.isfinite(ph)):
-        return
+def _failure(plant: Plant, scenario: Scenario, t: float, state: np.ndarray, x: float) -> SimulationFailed:
+    """The error for a sample that failed the loop's fast sanity check: non-finite, or beyond a limit."""
     if not (np.all(np.isfinite(state)) and math.isfinite(x)):
-        raise SimulationFailed(plant.name, scenario.name, t, state, "non-finite state")
-    for name, value in (("theta_dot", thd), ("phi_dot", phd), ("x", x)):
+        return SimulationFailed(plant.name, scenario.name, t, state, "non-finite state")
+    for name, value in (("theta_dot", state[2]), ("phi_dot", state[3]), ("x", x)):
         if abs(value) > SANE_LIMITS[name]:
-            raise SimulationFailed(plant.name, scenario.name, t, state,
-                                   f"|{name}| = {abs(value):.3g} exceeds {SANE_LIMITS[name]:g}")
+            return SimulationFailed(plant.name, scenario.name, t, state,
+                                    f"|{name}| = {abs(value):.3g} exceeds {SANE_LIMITS[name]:g}")
+    return SimulationFailed(plant.name, scenario.name, t, state, "state outside the sane range")
 
 
 def simulate(plant: Plant, scenario: Scenario, params: Params) -> Trajectory:
@@ -54,27 +51,35 @@ def simulate(plant: Plant, scenario: Scenario, params: Params) -> Trajectory:
     if controller is not None:
         controller.reset(scenario.phi0_rad)
 
-    t = np.arange(n + 1) * h
-    state = np.empty((n + 1, 4))
-    x = np.empty(n + 1)
-    u = np.zeros(n + 1)
-    tau = np.zeros(n + 1)
-    diags = {name: np.empty(n + 1) for name in plant.diagnostic_names}
+    # This loop is the harness around every engine step (scripts/bench.py measures it): it records into lists
+    # and keeps the state as Python floats, which the controller and the engines' inner loops handle fastest.
+    rows: list[list[float]] = []
+    xs: list[float] = []
+    us: list[float] = []
+    taus: list[float] = []
+    names = plant.diagnostic_names
+    diags: dict[str, list[float]] = {name: [] for name in names}
+    lim_thd, lim_phd, lim_x = SANE_LIMITS["theta_dot"], SANE_LIMITS["phi_dot"], SANE_LIMITS["x"]
+    isfinite = math.isfinite
 
     plant.reset(scenario.initial_state, clamped=scenario.clamped, actuation=scenario.actuation)
     for k in range(n + 1):
         obs = plant.observe()
-        _check_sane(plant, scenario, t[k], obs.state, obs.x)
-        state[k] = obs.state
-        x[k] = obs.x
-        for name in diags:
-            diags[name][k] = obs.diagnostics[name]
-        tau_k = 0.0
-        if controller is not None:
-            # Python floats, not numpy scalars: the engines' inner loops run several times faster on them.
-            u[k], tau_k = controller.update(float(obs.state[1]))
-            tau[k] = tau_k
+        th, ph, thd, phd = values = obs.state.tolist()
+        x_k = obs.x
+        # Comparisons with NaN are False, so a NaN rate or position fails here too.
+        if not (abs(thd) <= lim_thd and abs(phd) <= lim_phd and abs(x_k) <= lim_x and isfinite(th)
+                and isfinite(ph)):
+            raise _failure(plant, scenario, k * h, obs.state, x_k)
+        rows.append(values)
+        xs.append(x_k)
+        for name in names:
+            diags[name].append(obs.diagnostics[name])
+        u_k, tau_k = controller.update(ph) if controller is not None else (0.0, 0.0)
+        us.append(u_k)
+        taus.append(tau_k)
         if k < n:
             plant.advance(tau_k)
-    return Trajectory(t=t, state=state, x=x, u=u, tau=tau, scenario=scenario.name, simulator=plant.name,
-                      diagnostics=diags)
+    return Trajectory(t=np.arange(n + 1) * h, state=np.array(rows, dtype=float), x=np.array(xs, dtype=float),
+                      u=np.array(us, dtype=float), tau=np.array(taus, dtype=float), scenario=scenario.name,
+                      simulator=plant.name, diagnostics={k: np.array(v, dtype=float) for k, v in diags.items()})

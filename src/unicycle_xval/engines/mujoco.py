@@ -195,7 +195,6 @@ class MujocoPlant(Plant):
         self._eq = {e: int(m.equality(e).id) for e in ("rolling", "clamp_x", "clamp_wheel")}
         self._frame = int(m.body("frame").id)
         self._motor = int(m.actuator("hub_motor").id)
-        self._tyre = int(m.geom("tyre").id)
         self._key = int(m.key("upright").id)
         self._force = np.zeros(6)
         self._probe: mujoco.MjData | None = None  # for terms(), apart from the running data
@@ -277,9 +276,10 @@ class MujocoPlant(Plant):
         """|tangential| / normal force summed over the tyre-floor contacts (0 when airborne)."""
         m, d, f = self.model, self.data, self._force
         fn = ft = 0.0
+        # The tyre is the only geom that collides (unicycle.xml), so every contact is the tyre's with the floor;
+        # not checking the pair keeps this per-sample diagnostic at ~1.5 us instead of ~9 us.
         for i in range(d.ncon):
-            if self._tyre in d.contact.geom[i]:
-                mujoco.mj_contactForce(m, d, i, f)  # contact frame: normal first
-                fn += f[0]
-                ft += math.hypot(f[1], f[2])
+            mujoco.mj_contactForce(m, d, i, f)  # contact frame: normal first
+            fn += f[0]
+            ft += math.hypot(f[1], f[2])
         return ft / fn if fn > 0.0 else 0.0

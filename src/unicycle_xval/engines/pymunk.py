@@ -127,6 +127,8 @@ class PymunkPlant(Plant):
         self._motor = actuation == "motor"
         self._clamped = clamped
         self.space, self.bodies, self.shapes, self.constraints = self._build(state, clamped)
+        hinge = self.constraints["wheel_hinge"]
+        self._hinge_anchors = (tuple(hinge.anchor_a), tuple(hinge.anchor_b))
 
     def _build(self, state: np.ndarray, clamped: bool) -> tuple[pymunk.Space, Bodies, dict[str, pymunk.Shape],
                                                                 dict[str, pymunk.Constraint]]:
@@ -218,15 +220,21 @@ class PymunkPlant(Plant):
         """
         p = self.params.plant
         frame, wheel = self.bodies["frame"], self.bodies["wheel"]
-        hinge = self.constraints["wheel_hinge"]
-        theta = from_pymunk(wheel.angle)
-        state = np.array([theta, from_pymunk(frame.angle), from_pymunk(wheel.angular_velocity),
+        (ax, ay), (bx, by) = self._hinge_anchors
+        fx, fy = frame.position
+        wx, wy = wheel.position
+        fa, wa = frame.angle, wheel.angle
+        theta = from_pymunk(wa)
+        state = np.array([theta, from_pymunk(fa), from_pymunk(wheel.angular_velocity),
                           from_pymunk(frame.angular_velocity)])
-        x = float(wheel.position.x)
-        gap = (frame.local_to_world(hinge.anchor_a) - wheel.local_to_world(hinge.anchor_b)).length
+        # The hinge's anchors in world coordinates (what local_to_world gives, written out: once per sample).
+        c, s, cw, sw = math.cos(fa), math.sin(fa), math.cos(wa), math.sin(wa)
+        gap = math.hypot(fx + ax * c - ay * s - (wx + bx * cw - by * sw),
+                         fy + ax * s + ay * c - (wy + bx * sw + by * cw))
         diagnostics = {
-            "slip_m": x - p.rw * theta,
-            "penetration_m": 0.0 if self._clamped else p.rw - float(wheel.position.y),
-            "hinge_gap_m": float(gap),
+            "slip_m": wx - p.rw * theta,
+            "penetration_m": 0.0 if self._clamped else p.rw - wy,
+            "hinge_gap_m": gap,
         }
+        x = wx
         return Observation(state=state, x=x, diagnostics=diagnostics)
