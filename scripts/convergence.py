@@ -37,11 +37,12 @@ def main() -> int:
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     plot(curves, out / "convergence.png", scenario=args.scenario)
-    data = [{"simulator": c.study.simulator, "integrator": c.study.integrator, "theoretical_order": c.study.order,
+    data = [{"simulator": c.study.simulator, "integrator": c.study.integrator, "expected_order": c.study.order,
+             "why": c.study.why,
              "measured_order": c.measured_order, "pairwise_orders": c.orders,
              "points": [vars(pt) for pt in c.points]} for c in curves]
     (out / "convergence.json").write_text(json.dumps(data, indent=2) + "\n")
-    print(f"{'simulator':10s} {'theory':>6s} {'measured':>8s}  step [ms] -> max |dphi| [deg] (run time [s])")
+    print(f"{'simulator':10s} {'expect':>6s} {'measured':>8s}  step [ms] -> max |dphi| [deg] (run time [s])")
     for c in curves:
         m = "—" if c.measured_order is None else f"{c.measured_order:.2f}"
         pts = ", ".join(f"{pt.step_s * 1e3:g}: {pt.max_abs_phi_err_rad * 57.29578:.2e} ({pt.run_time_s:.2f})"

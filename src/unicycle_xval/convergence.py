@@ -33,8 +33,9 @@ class Study:
     simulator: str
     option: str  # keyword of the plant that sets the step; "substeps" takes a count per control interval
     steps_s: tuple[float, ...]
-    order: int
+    order: int  # the order the error should fall at, for this simulator as it is set up
     integrator: str
+    why: str = ""  # when the order is not the integrator's own
 
     def options(self, step: float, params: Params) -> dict[str, Any]:
         if self.option == "substeps":
@@ -44,7 +45,10 @@ class Study:
 
 STUDIES: dict[str, Study] = {s.simulator: s for s in (
     Study("lagrange", "substeps", (1e-3, 5e-4, 2.5e-4, 1.25e-4), 4, "classic RK4"),
-    Study("mujoco", "timestep", (1e-3, 5e-4, 2.5e-4, 1.25e-4), 4, "MuJoCo RK4"),
+    Study("mujoco", "timestep", (1e-3, 5e-4, 2.5e-4, 1.25e-4), 2, "MuJoCo RK4 + soft rolling constraint",
+          "RK4 is fourth order, but the error is the soft constraint's: it grows as the square of the constraint "
+          "time constant, which is 2 x timestep (MuJoCo's tightest), so it falls as timestep^2; at a fixed time "
+          "constant the error does not change with the step (tests/test_convergence.py)"),
     Study("pybullet", "timestep", (5e-4, 2.5e-4, 1.25e-4, 6.25e-5), 1, "Bullet semi-implicit Euler"),
     Study("pymunk", "substep", (5e-4, 2.5e-4, 1.25e-4, 6.25e-5), 1, "Chipmunk semi-implicit Euler"),
 )}
@@ -93,6 +97,8 @@ def study(simulator: str, *, scenario: str = "fig8-closed-loop-motor", duration_
     sc = dataclasses.replace(SCENARIOS[scenario], duration_s=duration_s)
     with make_plant("lagrange", params, substeps=64) as ref_plant:
         ref = simulate(ref_plant, sc, params)
+    with make_plant(simulator, params, **spec.options(spec.steps_s[0], params)) as plant:
+        simulate(plant, dataclasses.replace(sc, duration_s=0.01), params)  # warm up: first import and compile
     points = []
     for step in spec.steps_s:
         t0 = time.perf_counter()
@@ -109,22 +115,26 @@ def plot(curves: Sequence[Curve], path: Path, *, scenario: str) -> None:
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
+    import matplotlib.ticker
 
     fig, (ax, bx) = plt.subplots(1, 2, figsize=(12, 5), constrained_layout=True)
     for c in curves:
         h = np.array([p.step_s for p in c.points])
         e = np.degrees([max(p.max_abs_phi_err_rad, 1e-16) for p in c.points])
         measured = c.measured_order
-        label = f"{c.study.simulator} ({c.study.integrator}): measured {measured:.2f}, theory {c.study.order}" \
+        label = f"{c.study.simulator} ({c.study.integrator}): measured {measured:.2f}, expected {c.study.order}" \
             if measured is not None else f"{c.study.simulator}: at round-off"
         line, = ax.loglog(h * 1e3, e, "o-", label=label)
         ax.loglog(h * 1e3, e[-1] * (h / h[-1]) ** c.study.order, ":", color=line.get_color(), lw=1)
         bx.loglog([p.run_time_s for p in c.points], e, "o-", color=line.get_color(), label=c.study.simulator)
+    lowest = min(max(p.max_abs_phi_err_rad, 1e-16) for c in curves for p in c.points)
+    ax.set_ylim(bottom=math.degrees(lowest) / 1e3)  # room for the legend under the curves
     ax.set_xlabel("engine step h [ms]")
     ax.set_ylabel("max |φ − φ_ref| [deg]")
-    ax.set_title(f"Convergence on {scenario} (dotted: theoretical order)")
-    ax.legend(fontsize=8)
+    ax.set_title(f"Convergence on {scenario} (dotted: expected order)")
+    ax.legend(fontsize=8, loc="lower right")
     ax.grid(alpha=0.3, which="both")
+    bx.xaxis.set_minor_formatter(matplotlib.ticker.NullFormatter())
     bx.set_xlabel("run time [s]")
     bx.set_ylabel("max |φ − φ_ref| [deg]")
     bx.set_title("Speed against accuracy")

@@ -117,15 +117,23 @@ def build_spec(params: Params = DEFAULT, *, contact: bool = False) -> mujoco.MjS
 
 
 def build_model(params: Params = DEFAULT, *, contact: bool = False, timestep: float = DEFAULT_TIMESTEP,
-                integrator: str = "RK4", cone: str = "elliptic",
-                impratio: float = DEFAULT_IMPRATIO) -> mujoco.MjModel:
+                integrator: str = "RK4", cone: str = "elliptic", impratio: float = DEFAULT_IMPRATIO,
+                constraint_timeconst: float | None = None) -> mujoco.MjModel:
     """Compile :func:`build_spec` with the options set in code: ``timestep`` [s], ``integrator``, the contact
     ``cone`` and ``impratio``, the Newton solver converged to 1e-12, energy computed.
 
-    Every equality (ideal rolling, the clamp) gets the time constant 2 x timestep, the tightest MuJoCo accepts
-    without silently clamping it.
+    Every equality (ideal rolling, the clamp) gets the time constant ``constraint_timeconst`` [s], by default
+    2 x timestep, the tightest MuJoCo accepts without silently clamping it. The error against ``lagrange`` is set
+    by this time constant (it grows as its square), so refining the step refines the constraint too: the
+    ``mujoco`` error falls as timestep^2, not at RK4's fourth order (``scripts/convergence.py``).
     """
     _check_options(timestep=timestep, integrator=integrator, cone=cone, impratio=impratio)
+    if constraint_timeconst is None:
+        constraint_timeconst = 2.0 * timestep
+    elif isinstance(constraint_timeconst, bool) or not isinstance(constraint_timeconst, (int, float)) or not (
+            math.isfinite(constraint_timeconst) and constraint_timeconst >= 2.0 * timestep):
+        raise ValueError(f"constraint_timeconst: must be a number of seconds >= 2 x timestep = {2 * timestep!r}, "
+                         f"got {constraint_timeconst!r}")
     spec = build_spec(params, contact=contact)
     opt = spec.option
     opt.timestep = float(timestep)
@@ -136,7 +144,7 @@ def build_model(params: Params = DEFAULT, *, contact: bool = False, timestep: fl
     opt.tolerance = 1e-12
     opt.enableflags |= mujoco.mjtEnableBit.mjENBL_ENERGY
     for eq in spec.equalities:
-        eq.solref = [2.0 * timestep, 1.0]
+        eq.solref = [float(constraint_timeconst), 1.0]
     return spec.compile()
 
 
@@ -165,11 +173,11 @@ class MujocoPlant(Plant):
 
     def __init__(self, params: Params, *, contact: bool, timestep: float = DEFAULT_TIMESTEP,
                  integrator: str = "RK4", cone: str = "elliptic", impratio: float = DEFAULT_IMPRATIO,
-                 **unknown: Any) -> None:
+                 constraint_timeconst: float | None = None, **unknown: Any) -> None:
         super().__init__(params)
         if unknown:
             raise ValueError(f"{', '.join(sorted(unknown))}: unknown option for the MuJoCo plant (expected: "
-                             "contact, timestep, integrator, cone, impratio)")
+                             "contact, timestep, integrator, cone, impratio, constraint_timeconst)")
         if not isinstance(contact, bool):
             raise ValueError(f"contact: must be True or False, got {contact!r}")
         _check_options(timestep=timestep, integrator=integrator, cone=cone, impratio=impratio)
@@ -186,7 +194,7 @@ class MujocoPlant(Plant):
         self.diagnostic_names = (("slip_m", "penetration_m", "traction_ratio") if contact
                                  else ("constraint_residual_m",))
         self.model = build_model(params, contact=contact, timestep=timestep, integrator=integrator, cone=cone,
-                                 impratio=impratio)
+                                 impratio=impratio, constraint_timeconst=constraint_timeconst)
         self.data = mujoco.MjData(self.model)
         m = self.model
         joints = ("slide_x", "slide_z", "pitch", "wheel_hinge") if contact else ("slide_x", "pitch", "wheel_hinge")
