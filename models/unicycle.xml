@@ -54,7 +54,7 @@
       <joint name="slide_z" type="slide" axis="0 0 1"/>
       <!-- Absolute frame pitch phi. damping = Table 1 mu_phi = 3.5 N m s/rad on the absolute frame rate. -->
       <joint name="pitch" type="hinge" axis="0 1 0" damping="3.5"/>
-      <!-- Frame-ground collision off (SPEC: the frame falls through the ground to hang at phi = 180 deg). -->
+      <!-- Frame-ground collision off (the frame falls through the ground to hang at phi = 180 deg, as in the paper). -->
       <geom name="frame_rod" class="visual" type="cylinder" size="0.02 0.3" pos="0 0 0.3" rgba="0.3 0.3 0.35 1"/>
 
       <!-- wheel: Table 1 mw = 7 kg, Iw = 0.1445 kg m^2 about the axle, radius rw = 0.203 m; a thin solid disk,
@@ -95,7 +95,7 @@
 
   <actuator>
     <!-- Hub motor between frame and wheel: ctrl = tau [N m] pushes the frame with +tau and the wheel with -tau
-         (gear -1 on the relative joint). ctrlrange = the motor's full-scale torque, 30 N m (SPEC section 2). -->
+         (gear -1 on the relative joint). ctrlrange = the motor's full-scale torque, 30 N m (tau_full_scale). -->
     <motor name="hub_motor" joint="wheel_hinge" gear="-1" ctrlrange="-30 30"/>
   </actuator>
 

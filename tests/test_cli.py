@@ -1,4 +1,4 @@
-"""scripts/compare.py: the file contract and the exit-code contract of SPEC section 5."""
+"""scripts/compare.py: the file contract and the exit-code contract (README, "Reading the report")."""
 
 from __future__ import annotations
 

@@ -1,4 +1,4 @@
-"""The discrete PD of SPEC section 2: backward Euler, filtered derivative, no kick, saturation, ZOH."""
+"""The discrete PD: backward Euler, filtered derivative, no kick, saturation, ZOH."""
 
 from __future__ import annotations
 

@@ -261,7 +261,7 @@ def test_mass_matrix_and_bias_match_lagrange(variant, which, nondefault):
 @pytest.mark.parametrize("variant", VARIANTS)
 @pytest.mark.parametrize("actuation", ["paper", "motor"])
 def test_generalised_force_of_each_actuation(variant, actuation):
-    """The torque reaches (theta, phi) as Q = (0, tau) (paper) or (-tau, tau) (motor), as SPEC section 1."""
+    """The torque reaches (theta, phi) as Q = (0, tau) (paper) or (-tau, tau) (motor)."""
     plant = make_plant(variant, DEFAULT)
     m, d = plant.model, plant.data
     J = _projection(m, DEFAULT.plant.rw)

@@ -123,7 +123,7 @@ def test_friction_dissipates_at_the_table1_rate():
     np.testing.assert_allclose(energy[0] - energy, dissipated, atol=1e-3 * dissipated[-1])
 
 
-# --- the comparison CLI (scripts/compare.py, SPEC section 5) ----------------------------------------------
+# --- the comparison CLI (scripts/compare.py) ----------------------------------------------
 def _compare(*args: str) -> subprocess.CompletedProcess:
     return subprocess.run([sys.executable, str(REPO / "scripts" / "compare.py"), "--quiet", *args],
                           capture_output=True, text=True, timeout=600, cwd=REPO)

@@ -21,7 +21,7 @@ from unicycle_xval.simulators import make_plant
 from unicycle_xval.trajectory import CSV_HEADER
 
 REPO = Path(__file__).resolve().parents[1]
-#: the issue's bars over each 5 s run
+#: the agreement bars over each 5 s run
 MAX_PHI_ERR_DEG = 0.05
 MAX_X_ERR_M = 1e-3
 MAX_SLIP_M = 1e-4

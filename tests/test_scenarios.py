@@ -1,4 +1,4 @@
-"""The paper's qualitative results, and the size of the paper-vs-lagrange discrepancy (SPEC sections 3, 6)."""
+"""The paper's qualitative results, and the size of the paper-vs-lagrange discrepancy."""
 
 from __future__ import annotations
 
@@ -53,14 +53,14 @@ def test_closed_loop_from_30_deg_starts_saturated(run, kind, scenario):
     assert traj.u[0] == -100.0 and traj.tau[0] == -30.0
 
 
-# SPEC section 6: paper vs lagrange, max |dphi| over the run [deg].
-SPEC_DIFF_DEG = {"fig7-open-loop": 57, "fig8-closed-loop": 3, "fig14-clamped-30deg": 2, "fig13-clamped-15deg": 0.2}
+# paper vs lagrange, max |dphi| over the run [deg], as measured with the engines directly (README).
+PAPER_VS_LAGRANGE_DEG = {"fig7-open-loop": 57, "fig8-closed-loop": 3, "fig14-clamped-30deg": 2, "fig13-clamped-15deg": 0.2}
 
 
-@pytest.mark.parametrize("scenario", list(SPEC_DIFF_DEG))
+@pytest.mark.parametrize("scenario", list(PAPER_VS_LAGRANGE_DEG))
 def test_paper_and_lagrange_differ_by_degrees_at_large_angles(run, scenario):
     diff = math.degrees(np.max(np.abs(run("paper", scenario).phi - run("lagrange", scenario).phi)))
-    assert diff == pytest.approx(SPEC_DIFF_DEG[scenario], rel=0.15)
+    assert diff == pytest.approx(PAPER_VS_LAGRANGE_DEG[scenario], rel=0.15)
 
 
 def test_paper_and_lagrange_agree_at_small_angles(run):

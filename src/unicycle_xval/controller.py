@@ -1,4 +1,4 @@
-"""The discrete PD controller with filtered derivative, saturation and volts-to-torque map (SPEC section 2).
+"""The discrete PD controller with filtered derivative, saturation and volts-to-torque map.
 
 Backward-Euler discretisation of ``Kp (1 + s Td / (1 + s Tf))`` at ``h = 1/rate_hz``. At sample ``k``::
 

@@ -108,7 +108,7 @@ class ControllerParams(_Validated):
     Td: float = _nonnegative("derivative time [s]", 0.1)
     Tf: float = _nonnegative("derivative filter time constant, the paper's Td/N [s]", 0.01)
     u_max: float = _positive("control signal saturation, the DAC range [V]", 100.0)
-    tau_full_scale: float = _positive("motor torque at u = u_max [N m] (an assumption, see SPEC)", 30.0)
+    tau_full_scale: float = _positive("motor torque at u = u_max [N m] (an assumption: the paper gives the DAC range and k_tau, not the current at full scale)", 30.0)
     rate_hz: float = _positive("control rate [Hz]", 1000.0)
 
     @property

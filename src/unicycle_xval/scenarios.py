@@ -1,4 +1,5 @@
-"""The seven scenarios of the suite (SPEC section 3). Names are a public interface."""
+"""The seven scenarios of the suite: the paper's Figs. 7, 8, 10, 13 and 14, a motor-actuated Fig. 8 and a small-angle
+run. Names are a public interface."""
 
 from __future__ import annotations
 

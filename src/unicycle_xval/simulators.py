@@ -1,4 +1,4 @@
-"""The simulator registry: public names (SPEC section 4) mapped to the plant that implements each.
+"""The simulator registry: public names mapped to the plant that implements each.
 
 Adding a simulator is one entry here; the comparison, the report and the pytest conformance matrix pick it up.
 Engines are imported only when asked for, so a missing optional engine fails only the runs that need it.

@@ -1,4 +1,4 @@
-"""The one trajectory type every simulator produces, with its CSV (SPEC section 5) and NPZ forms."""
+"""The one trajectory type every simulator produces, with its CSV (a public contract) and NPZ forms."""
 
 from __future__ import annotations
 

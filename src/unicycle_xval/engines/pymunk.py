@@ -5,7 +5,7 @@ There is no model file: the plant is built here from the parameters in use (``mo
 - ``wheel``: a dynamic body of mass ``mw`` and moment ``Iw`` with one circle shape (``wheel``) of radius ``rw``,
   resting on a static ground segment (``ground``) and rolling on it by Coulomb friction, elasticity 0.
 - ``frame``: a dynamic body of mass ``mf`` and moment ``If``, placed at its centre of mass (``center_of_gravity``
-  zero). It has no shape, so it collides with nothing: it swings through the ground (SPEC section 3).
+  zero). It has no shape, so it collides with nothing: it swings through the ground, as in the paper's simulations.
 - ``wheel_hinge``: a pivot joint holding the frame's point ``rf`` below its centre of mass on the wheel's centre.
 - Clamped rig (paper Section 7.1): the wheel body is kinematic and at rest, so only the frame moves.
 
@@ -156,7 +156,7 @@ class PymunkPlant(Plant):
         wheel.velocity = (p.rw * thd, 0.0)  # rolling: x_dot = rw theta_dot
         wheel.angular_velocity = to_pymunk(thd)
         # The frame's centre of mass is at the axle + rf (sin phi, cos phi), moving with the axle's velocity
-        # + rf phi_dot (cos phi, -sin phi) (SPEC section 1).
+        # + rf phi_dot (cos phi, -sin phi) (the suite's coordinates, README).
         frame.position = (x_axle + p.rf * math.sin(ph), y_axle + p.rf * math.cos(ph))
         frame.angle = to_pymunk(ph)
         frame.velocity = (p.rw * thd + p.rf * math.cos(ph) * phd, -p.rf * math.sin(ph) * phd)
