@@ -63,3 +63,22 @@ def test_saturation_and_torque_map_follow_the_parameters():
     c = PDController(params)
     c.reset(1.0)
     assert c.update(1.0) == (-50.0, -10.0)
+
+
+def test_the_loop_seeds_the_derivative_from_the_sensed_pitch():
+    """A plant that settles 0.01 rad off the scenario's phi0 on reset: the first sample still has no kick."""
+    import dataclasses
+
+    import numpy as np
+
+    from unicycle_xval.engines.analytic import AnalyticPlant
+    from unicycle_xval.loop import simulate
+    from unicycle_xval.scenarios import SCENARIOS
+
+    class Offset(AnalyticPlant):
+        def reset(self, state, **kw):
+            super().reset(np.asarray(state) + [0.0, 0.01, 0.0, 0.0], **kw)
+
+    sc = dataclasses.replace(SCENARIOS["small-angle-5deg"], duration_s=0.01)
+    traj = simulate(Offset(DEFAULT), sc, DEFAULT)
+    assert traj.u[0] == -DEFAULT.controller.Kp * (sc.phi0_rad + 0.01)

@@ -72,3 +72,29 @@ def test_a_killed_run_leaves_the_previous_report_intact(tmp_path):
     assert proc.returncode == 130
     assert _snapshot(out) == before
     assert sorted(os.listdir(tmp_path)) == ["rep"]
+
+
+def test_out_never_replaces_what_is_not_a_report(small_comparison, tmp_path):
+    precious = tmp_path / "thesis"
+    precious.mkdir()
+    (precious / "thesis.tex").write_text("years of work")
+    with pytest.raises(OutputError, match="holds no unicycle-xval report"):
+        write_outputs(small_comparison, precious)
+    assert (precious / "thesis.tex").read_text() == "years of work"
+    notes = tmp_path / "notes.txt"
+    notes.write_text("keep")
+    with pytest.raises(OutputError, match="is a file, not a folder"):
+        write_outputs(small_comparison, notes)
+    assert notes.read_text() == "keep"
+    (tmp_path / "empty").mkdir()
+    write_outputs(small_comparison, tmp_path / "empty")  # an empty folder, or a previous report, is replaced
+    write_outputs(small_comparison, tmp_path / "empty")
+    assert (tmp_path / "empty" / "summary.json").exists()
+
+
+def test_the_report_folder_gets_the_ordinary_permissions(small_comparison, tmp_path):
+    from unicycle_xval.atomic import umask
+
+    write_outputs(small_comparison, tmp_path / "rep")
+    assert (tmp_path / "rep").stat().st_mode & 0o777 == 0o777 & ~umask()
+    assert (tmp_path / "rep" / "summary.json").stat().st_mode & 0o777 == 0o666 & ~umask()

@@ -74,8 +74,27 @@ def test_sweep_script_writes_table_and_heatmap(tmp_path):
     (["--axis", "plant.mf=-5:5:3"], "plant.mf: must be > 0"),
     (["--simulator", "gazebo"], "unknown simulator 'gazebo'"),
     (["--workers", "0"], "--workers: must be >= 1"),
+    (["--axis", "Iw=0.1:0.35:2", "--axis", "mw=5:9:2"], "plant.Iw: 0.35 kg m^2 exceeds mw*rw^2"),  # inside the grid
+    (["--duration", "inf"], "--duration: must be a finite number of seconds > 0"),
+    (["--simulator", "mujoco", "--axis", "rate_hz=300:300:1"], "does not divide the control interval"),
 ])
 def test_sweep_bad_input(tmp_path, args, message):
     proc = subprocess.run([sys.executable, str(SCRIPT), *args, "--out", str(tmp_path / "o")], capture_output=True,
                           text=True, timeout=60)
     assert proc.returncode == 2 and message in proc.stderr and proc.stderr.count("\n") == 1, proc.stderr
+
+
+def test_a_cached_plant_is_never_reused_for_other_model_parameters():
+    """The per-worker plant cache is keyed on everything but the gains: a torque-range sweep must give the same
+    rows whether the points run in a warm worker or each in a fresh one."""
+    from unicycle_xval import sweep
+
+    config = SweepConfig(("mujoco",), scenario="fig8-closed-loop-motor", duration_s=0.3, params=DEFAULT)
+    points = grid([30.0], tau_full_scale=[30.0, 60.0])
+    warm = run_sweep(config, points)
+    fresh = []
+    for p in points:
+        sweep._PLANTS.clear()
+        fresh += run_sweep(config, [p])
+    assert _same(warm, fresh)
+    assert warm[1]["mujoco.max_abs_phi_err_deg"] < 1e-4

@@ -7,6 +7,7 @@ reference and whether it stabilised) and ``DIR/heatmap.png``. Exit code 2 on bad
 from __future__ import annotations
 
 import argparse
+import math
 import os
 import sys
 from contextlib import ExitStack
@@ -16,7 +17,7 @@ from typing import Sequence
 from .cli import BadInput, _check_names, _Parser
 from .params import ParameterError, load_params
 from .scenarios import SCENARIOS
-from .simulators import SIMULATORS
+from .simulators import SIMULATORS, make_plant
 from .sweep import SweepConfig, _qualify, grid, plot_heatmap, random_sample, run_sweep, write_table
 
 
@@ -96,13 +97,14 @@ def main(argv: Sequence[str] | None = None) -> int:
             import numpy as np
 
             points = grid(list(np.linspace(*phi)), **{k: list(np.linspace(*v)) for k, v in axes.items()})
-        for p in points[:1] + points[-1:]:
-            p.params(params)  # validates the axis ranges' ends
+        by_rate = {pt.params(params).controller.rate_hz: pt for pt in points}  # validates every point's params
         config = SweepConfig(tuple(sims), args.reference, args.scenario, params, args.duration)
-        if args.duration is not None:
-            if not args.duration > 0:
-                raise BadInput(f"--duration: must be > 0, got {args.duration!r}")
-            config.scenario_for(points[0]).samples(params.controller.rate_hz)
+        if args.duration is not None and not (math.isfinite(args.duration) and args.duration > 0):
+            raise BadInput(f"--duration: must be a finite number of seconds > 0, got {args.duration!r}")
+        for rate, pt in by_rate.items():
+            config.scenario_for(pt).samples(rate)
+            for sim in dict.fromkeys([args.reference, *sims]):  # an engine whose step does not divide 1/rate_hz
+                make_plant(sim, pt.params(params)).close()
     except (BadInput, ParameterError, ValueError) as exc:
         print(f"sweep.py: error: {exc}", file=sys.stderr)
         return 2

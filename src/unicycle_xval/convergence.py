@@ -17,6 +17,7 @@ from typing import Any, Sequence
 
 import numpy as np
 
+from . import atomic
 from .loop import simulate
 from .params import Params
 from .scenarios import SCENARIOS
@@ -140,5 +141,5 @@ def plot(curves: Sequence[Curve], path: Path, *, scenario: str) -> None:
     bx.set_title("Speed against accuracy")
     bx.legend(fontsize=8)
     bx.grid(alpha=0.3, which="both")
-    fig.savefig(path, dpi=100)
+    atomic.save_figure(fig, path, dpi=100)
     plt.close(fig)

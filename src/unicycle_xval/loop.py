@@ -48,8 +48,6 @@ def simulate(plant: Plant, scenario: Scenario, params: Params) -> Trajectory:
     n = scenario.samples(ctrl_params.rate_hz)
     h = ctrl_params.dt
     controller = PDController(ctrl_params) if scenario.control else None
-    if controller is not None:
-        controller.reset(scenario.phi0_rad)
 
     # This loop is the harness around every engine step (scripts/bench.py measures it): it records into lists
     # and keeps the state as Python floats, which the controller and the engines' inner loops handle fastest.
@@ -75,6 +73,8 @@ def simulate(plant: Plant, scenario: Scenario, params: Params) -> Trajectory:
         xs.append(x_k)
         for name in names:
             diags[name].append(obs.diagnostics[name])
+        if controller is not None and k == 0:
+            controller.reset(ph)  # e_{-1} = e_0 from the sensed pitch, so the derivative starts without a kick
         u_k, tau_k = controller.update(ph) if controller is not None else (0.0, 0.0)
         us.append(u_k)
         taus.append(tau_k)

@@ -14,6 +14,7 @@ from importlib import metadata
 from pathlib import Path
 from typing import Any
 
+from . import atomic
 from .compare import Comparison
 
 PACKAGES = ("unicycle-xval", "numpy", "scipy", "mujoco", "pybullet", "pymunk", "matplotlib")
@@ -52,20 +53,41 @@ def _write_tree(comparison: Comparison, root: Path, *, report: bool) -> None:
         path = root / "trajectories" / scenario / f"{comparison.reference}.csv"
         if not path.exists():
             ref.write_csv(path)
-    (root / "summary.json").write_text(json.dumps(summary(comparison), indent=2) + "\n", encoding="utf-8")
+    atomic.write_text(root / "summary.json", json.dumps(summary(comparison), indent=2) + "\n")
     if report:
         from .report import write_report
 
         write_report(comparison, root)
 
 
+def _is_report(folder: Path) -> bool:
+    """True for a folder this tool wrote (its summary.json has our keys) or an empty one: safe to replace."""
+    if not any(folder.iterdir()):
+        return True
+    try:
+        data = json.loads((folder / "summary.json").read_text(encoding="utf-8"))
+    except (OSError, ValueError):
+        return False
+    return isinstance(data, dict) and {"reference", "results", "versions"} <= data.keys()
+
+
 def write_outputs(comparison: Comparison, out: Path, *, report: bool = True) -> None:
-    """Write everything for ``comparison`` to ``out``, replacing what was there only once all is written."""
+    """Write everything for ``comparison`` to ``out``, replacing a previous report only once all is written.
+
+    ``out`` must not exist, be empty, or hold a previous report: anything else is refused (OutputError), so a
+    mistyped ``--out`` never deletes a user's files.
+    """
     out = Path(out)
+    if out.exists() and not out.is_dir():
+        raise OutputError(f"--out {out}: is a file, not a folder")
+    if out.is_dir() and not _is_report(out):
+        raise OutputError(f"--out {out}: the folder exists and holds no unicycle-xval report (no summary.json "
+                          "of ours): choose an empty or new folder")
     parent = out.parent if str(out.parent) else Path(".")
     try:
         parent.mkdir(parents=True, exist_ok=True)
         tmp = Path(tempfile.mkdtemp(dir=parent, prefix=f".{out.name}.partial-"))
+        os.chmod(tmp, 0o777 & ~atomic.umask())  # mkdtemp makes 0700; give the report the mode mkdir would
     except OSError as exc:
         raise OutputError(f"--out {out}: cannot create the output folder ({exc.strerror or exc})") from None
     try:
@@ -73,7 +95,11 @@ def write_outputs(comparison: Comparison, out: Path, *, report: bool = True) -> 
         if out.exists():
             old = Path(tempfile.mkdtemp(dir=parent, prefix=f".{out.name}.old-"))
             os.replace(out, old / out.name)
-            os.replace(tmp, out)
+            try:
+                os.replace(tmp, out)
+            except BaseException:
+                os.replace(old / out.name, out)  # put the previous report back
+                raise
             shutil.rmtree(old, ignore_errors=True)
         else:
             os.replace(tmp, out)
@@ -82,3 +108,4 @@ def write_outputs(comparison: Comparison, out: Path, *, report: bool = True) -> 
         if isinstance(exc, OSError):
             raise OutputError(f"--out {out}: cannot write the report ({exc.strerror or exc})") from None
         raise
+

@@ -85,7 +85,9 @@ class PlantParams(_Validated):
     Iw: float = _positive("wheel inertia about its axle [kg m^2]", 0.1445)
     mu_phi: float = _nonnegative("viscous friction on the frame angle [N m s/rad]", 3.5)
     mu_theta: float = _nonnegative("viscous friction on the wheel angle [N m s/rad]", 0.12)
-    k_tau: float = _positive("motor torque constant [N m/A]", 1.64)
+    # Recorded for completeness: the torque map uses tau_full_scale / u_max, since the paper gives k_tau but not
+    # the current at full scale. No simulator reads k_tau.
+    k_tau: float = _positive("motor torque constant [N m/A] (informational: not used by the dynamics)", 1.64)
     g: float = _nonnegative("gravitational acceleration [m/s^2]", 9.81)
 
     def _check_consistency(self) -> None:

@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import csv
 import dataclasses
+import io
 import itertools
 import math
 from concurrent.futures import Executor, as_completed
@@ -20,6 +21,7 @@ from typing import Any, Callable, Iterable, Mapping, Sequence
 
 import numpy as np
 
+from . import atomic
 from .compare import error_metrics
 from .loop import SimulationFailed, simulate
 from .params import ParameterError, Params
@@ -93,13 +95,15 @@ def random_sample(n: int, *, seed: int, phi0_deg: tuple[float, float],
             for i in range(n)]
 
 
-# One plant per (simulator, plant parameters, control rate) per worker process: an engine model and its data
-# are built once and reset for each run (MuJoCo: one MjModel/MjData per worker).
-_PLANTS: dict[tuple[str, Any, float], Plant] = {}
+# One plant per (simulator, parameters but the gains) per worker process: an engine model and its data are built
+# once and reset for each run (MuJoCo: one MjModel/MjData per worker). The gains Kp, Td, Tf are the loop's alone;
+# everything else (plant, control rate, torque range) may shape an engine's model, so it is part of the key.
+_PLANTS: dict[tuple[str, Params], Plant] = {}
 
 
 def _plant(simulator: str, params: Params) -> Plant:
-    key = (simulator, params.plant, params.controller.rate_hz)
+    model_params = Params(params.plant, dataclasses.replace(params.controller, Kp=0.0, Td=0.0, Tf=0.0))
+    key = (simulator, model_params)
     if key not in _PLANTS:
         _PLANTS[key] = make_plant(simulator, params)
     plant = _PLANTS[key]
@@ -121,7 +125,7 @@ def run_point(config: SweepConfig, point: SweepPoint) -> dict[str, Any]:
     try:
         ref = simulate(_plant(config.reference, params), scenario, params)
         row[f"{config.reference}.stabilised"] = _stabilised(ref.phi)
-    except SimulationFailed:
+    except (SimulationFailed, ValueError):  # diverged, or an engine refused this point's parameters
         row[f"{config.reference}.stabilised"] = False
         ref = None
     for sim in config.simulators:
@@ -129,7 +133,7 @@ def run_point(config: SweepConfig, point: SweepPoint) -> dict[str, Any]:
             continue
         try:
             traj = simulate(_plant(sim, params), scenario, params)
-        except SimulationFailed:
+        except (SimulationFailed, ValueError):
             row.update({f"{sim}.max_abs_phi_err_deg": math.nan, f"{sim}.max_abs_x_err_m": math.nan,
                         f"{sim}.stabilised": False, f"{sim}.failed": True})
             continue
@@ -161,14 +165,14 @@ def run_sweep(config: SweepConfig, points: Iterable[SweepPoint], *, executor: Ex
 
 
 def write_table(rows: Sequence[Mapping[str, Any]], path: Path) -> None:
-    """The sweep table as CSV, one row per point (floats at full precision)."""
+    """The sweep table as CSV, one row per point (floats at full precision), written atomically."""
     columns = list(dict.fromkeys(k for r in rows for k in r))
-    path.parent.mkdir(parents=True, exist_ok=True)
-    with path.open("w", newline="", encoding="utf-8") as fh:
-        writer = csv.DictWriter(fh, columns)
-        writer.writeheader()
-        for r in rows:
-            writer.writerow({k: repr(v) if isinstance(v, float) else v for k, v in r.items()})
+    buf = io.StringIO()
+    writer = csv.DictWriter(buf, columns, lineterminator="\n")
+    writer.writeheader()
+    for r in rows:
+        writer.writerow({k: repr(v) if isinstance(v, float) else v for k, v in r.items()})
+    atomic.write_text(path, buf.getvalue())
 
 
 def plot_heatmap(rows: Sequence[Mapping[str, Any]], config: SweepConfig, x: str, path: Path) -> None:
@@ -194,8 +198,9 @@ def plot_heatmap(rows: Sequence[Mapping[str, Any]], config: SweepConfig, x: str,
             order = np.lexsort((xv, phi0))
             z = val[order].reshape(len(up), len(ux))
             mesh = ax.pcolormesh(ux, up, z, shading="nearest", cmap="viridis")
-            ax.contour(ux, up, stable[order].reshape(len(up), len(ux)), levels=[0.5], colors="white",
-                       linewidths=1.5)
+            if len(ux) > 1 and len(up) > 1:  # a contour needs a 2-D grid
+                ax.contour(ux, up, stable[order].reshape(len(up), len(ux)), levels=[0.5], colors="white",
+                           linewidths=1.5)
         else:
             mesh = ax.scatter(xv, phi0, c=val, cmap="viridis", s=12)
             ax.scatter(xv[stable == 0], phi0[stable == 0], marker="x", c="white", s=8, linewidths=0.6)
@@ -204,5 +209,5 @@ def plot_heatmap(rows: Sequence[Mapping[str, Any]], config: SweepConfig, x: str,
         ax.set_ylabel("initial pitch φ0 [deg]")
         ax.set_title(f"{sim}: worst pitch error ({config.scenario})\nwhite: edge of the region where "
                      f"{config.reference} stabilises")
-    fig.savefig(path, dpi=100)
+    atomic.save_figure(fig, path, dpi=100)
     plt.close(fig)

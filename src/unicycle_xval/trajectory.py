@@ -3,13 +3,13 @@
 from __future__ import annotations
 
 import io
-import os
-import tempfile
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Mapping
 
 import numpy as np
+
+from . import atomic
 
 CSV_COLUMNS: tuple[str, ...] = ("t", "theta", "phi", "theta_dot", "phi_dot", "x", "u", "tau")
 CSV_HEADER = ",".join(CSV_COLUMNS)
@@ -75,7 +75,7 @@ class Trajectory:
         return buf.getvalue()
 
     def write_csv(self, path: str | Path) -> None:
-        _atomic_write(Path(path), self.to_csv_text().encode())
+        atomic.write_text(path, self.to_csv_text())
 
     @classmethod
     def read_csv(cls, path: str | Path, *, scenario: str = "", simulator: str = "") -> "Trajectory":
@@ -95,7 +95,7 @@ class Trajectory:
                   "scenario": np.array(self.scenario), "simulator": np.array(self.simulator)}
         arrays.update({f"diag__{k}": np.asarray(v) for k, v in self.diagnostics.items()})
         np.savez(buf, **arrays)
-        _atomic_write(Path(path), buf.getvalue())
+        atomic.write_bytes(path, buf.getvalue())
 
     @classmethod
     def read_npz(cls, path: str | Path) -> "Trajectory":
@@ -109,16 +109,3 @@ class Trajectory:
         same = all(np.array_equal(getattr(self, n), getattr(other, n)) for n in ("t", "state", "x", "u", "tau"))
         return (same and self.diagnostics.keys() == other.diagnostics.keys()
                 and all(np.array_equal(v, other.diagnostics[k]) for k, v in self.diagnostics.items()))
-
-
-def _atomic_write(path: Path, data: bytes) -> None:
-    """Write ``data`` to ``path`` through a temporary file in the same folder, so no half file is left."""
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
-    try:
-        with os.fdopen(fd, "wb") as fh:
-            fh.write(data)
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
