@@ -11,10 +11,30 @@ import pytest
 from unicycle_xval.cli import main
 
 SCRIPT = Path(__file__).resolve().parents[1] / "scripts" / "compare.py"
+MODELS = Path(__file__).resolve().parents[1] / "models"
+MJCF = (MODELS / "unicycle.xml").read_text()
+URDF = (MODELS / "unicycle.urdf").read_text()
 
 
 def _toml(section: str, body: str) -> str:
     return f"[{section}]\n{body}\n"
+
+
+def _edit(text: str, old: str, new: str) -> str:
+    """``text`` with its one ``old`` replaced."""
+    assert text.count(old) == 1, old
+    return text.replace(old, new)
+
+
+def _line(text: str, fragment: str) -> str:
+    """The number (1-based) of the one line of ``text`` that holds ``fragment``, as text."""
+    (number,) = [n for n, line in enumerate(text.splitlines(), 1) if fragment in line]
+    return str(number)
+
+
+_GHOST_JOINT = '  <joint name="tip" type="fixed"><parent link="frame"/><child link="ghost"/></joint>\n</robot>'
+_SPIN_JOINT = ('  <joint name="spin" type="revolute"><parent link="frame"/><child link="lamp"/><axis xyz="0 0 1"/>'
+               '<limit lower="-1" upper="1" effort="1" velocity="1"/></joint>\n  <link name="lamp"/>\n</robot>')
 
 
 # (id, arguments, files to create {name: text}, expected message). "{tmp}" is the test's folder.
@@ -90,6 +110,79 @@ CASES = [
      "no tolerance for simulator 'mujoco'"),
     ("unwritable-out", ["--simulator", "paper", "--scenario", "small-angle-5deg", "--duration", "0.01",
                         "--out", "{tmp}/p.toml/rep"], {"p.toml": ""}, "--out {tmp}/p.toml/rep: cannot create"),
+    # --mjcf: the MuJoCo simulators' model file
+    ("mjcf-missing", ["--simulator", "mujoco", "--mjcf", "{tmp}/none.xml"], {},
+     "--mjcf {tmp}/none.xml: model file not found"),
+    ("mjcf-directory", ["--simulator", "mujoco", "--mjcf", "{tmp}"], {},
+     "--mjcf {tmp}: cannot read model file (IsADirectoryError)"),
+    ("mjcf-malformed-xml", ["--simulator", "mujoco", "--mjcf", "{tmp}/m.xml"],
+     {"m.xml": _edit(MJCF, "</worldbody>", "</world>")},
+     "--mjcf {tmp}/m.xml: malformed XML (mismatched tag: line " + _line(MJCF, "</worldbody>") + ","),
+    ("mjcf-unknown-attribute", ["--simulator", "mujoco-contact", "--mjcf", "{tmp}/m.xml"],
+     {"m.xml": _edit(MJCF, '<joint name="slide_x"', '<joint name="slide_x" stiff="1"')},
+     "--mjcf {tmp}/m.xml: MuJoCo rejects the model: XML Error: Schema violation: unrecognized attribute: 'stiff'; "
+     "Element 'joint', line " + _line(MJCF, '<joint name="slide_x"')),
+    ("mjcf-unknown-element", ["--simulator", "mujoco", "--mjcf", "{tmp}/m.xml"],
+     {"m.xml": _edit(MJCF, "<sensor>", "<sensor><frobnicate/>")},
+     "--mjcf {tmp}/m.xml: MuJoCo rejects the model: XML Error: Schema violation: unrecognized element; "
+     "Element 'frobnicate', line " + _line(MJCF, "<sensor>")),
+    ("mjcf-unknown-joint", ["--simulator", "mujoco", "--mjcf", "{tmp}/m.xml"],
+     {"m.xml": _edit(MJCF, 'joint1="slide_x"', 'joint1="slide_y"')},
+     "--mjcf {tmp}/m.xml: MuJoCo rejects the model: Error: unknown element 'slide_y' in equality constraint; "
+     "Element name 'clamp_x', id 1, line " + _line(MJCF, 'joint1="slide_x"')),
+    ("mjcf-missing-body", ["--simulator", "mujoco", "--mjcf", "{tmp}/m.xml"],
+     {"m.xml": _edit(MJCF, '<body name="frame"', '<body name="chassis"')},
+     "--mjcf {tmp}/m.xml: no body named 'frame' (the MuJoCo simulators need: body frame, wheel; joint "),
+    ("mjcf-missing-actuator", ["--simulator", "mujoco-contact", "--mjcf", "{tmp}/m.xml"],
+     {"m.xml": _edit(MJCF, '<motor name="hub_motor"', '<motor name="motor"')},
+     "--mjcf {tmp}/m.xml: no actuator named 'hub_motor'"),
+    ("mjcf-inertia-from-geometry", ["--simulator", "mujoco", "--mjcf", "{tmp}/m.xml"],
+     {"m.xml": _edit(MJCF, 'inertiafromgeom="false"', 'inertiafromgeom="true"')},
+     "--mjcf {tmp}/m.xml: the compiled model uses frame mass mf = 0.753982, not the parameter 15 written into it"),
+    ("mjcf-given-a-urdf", ["--simulator", "mujoco", "--mjcf", "{tmp}/u.urdf"], {"u.urdf": URDF},
+     "--mjcf {tmp}/u.urdf: no tendon named 'wheel_absolute'"),
+    ("mjcf-for-the-reference", ["--simulator", "paper", "--reference", "mujoco", "--mjcf", "{tmp}/none.xml"], {},
+     "--mjcf {tmp}/none.xml: model file not found"),
+    ("mjcf-no-mujoco-run", ["--simulator", "paper", "--mjcf", "{tmp}/m.xml"], {"m.xml": MJCF},
+     "--mjcf: applies to mujoco, mujoco-contact, none of which is being run"),
+    # --urdf: the PyBullet simulators' model file
+    ("urdf-missing", ["--simulator", "pybullet", "--urdf", "{tmp}/none.urdf"], {},
+     "--urdf {tmp}/none.urdf: URDF file not found"),
+    ("urdf-missing-cylinder", ["--simulator", "pybullet-cylinder", "--urdf", "{tmp}/none.urdf"], {},
+     "--urdf {tmp}/none.urdf: URDF file not found"),
+    ("urdf-malformed-xml", ["--simulator", "pybullet", "--urdf", "{tmp}/u.urdf"],
+     {"u.urdf": _edit(URDF, "</robot>", "</robo>")},
+     "--urdf {tmp}/u.urdf: malformed XML (mismatched tag: line " + _line(URDF, "</robot>") + ","),
+    ("urdf-check-urdf-missing-child", ["--simulator", "pybullet", "--urdf", "{tmp}/u.urdf"],
+     {"u.urdf": _edit(URDF, "</robot>", _GHOST_JOINT)},
+     "--urdf {tmp}/u.urdf: urdfdom's check_urdf rejects it: Failed to build tree: child link [ghost] of joint [tip] "
+     "not found"),
+    ("urdf-check-urdf-no-limits", ["--simulator", "pybullet", "--urdf", "{tmp}/u.urdf"],
+     {"u.urdf": _edit(URDF, '<joint name="pitch" type="continuous">', '<joint name="pitch" type="revolute">')},
+     "--urdf {tmp}/u.urdf: urdfdom's check_urdf rejects it: Joint [pitch] is of type REVOLUTE but it does not "
+     "specify limits"),
+    ("urdf-missing-link", ["--simulator", "pybullet", "--urdf", "{tmp}/u.urdf"],
+     {"u.urdf": _edit(_edit(URDF, '<link name="wheel">', '<link name="rim">'), '<child link="wheel"/>',
+                      '<child link="rim"/>')},
+     "--urdf {tmp}/u.urdf: no link named 'wheel' (the PyBullet simulators need the links frame, wheel and the "
+     "joints slide_x, slide_z, pitch, wheel_hinge)"),
+    ("urdf-missing-joint", ["--simulator", "pybullet", "--urdf", "{tmp}/u.urdf"],
+     {"u.urdf": _edit(URDF, '<joint name="pitch"', '<joint name="tilt"')},
+     "--urdf {tmp}/u.urdf: no joint named 'pitch'"),
+    ("urdf-wrong-child", ["--simulator", "pybullet", "--urdf", "{tmp}/u.urdf"],
+     {"u.urdf": _edit(URDF, '<child link="wheel"/>', '<child link="ghost"/>')},
+     "--urdf {tmp}/u.urdf: joint 'wheel_hinge' must have child link 'wheel', found 'ghost'"),
+    ("urdf-extra-movable-joint", ["--simulator", "pybullet", "--urdf", "{tmp}/u.urdf"],
+     {"u.urdf": _edit(URDF, "</robot>", _SPIN_JOINT)},
+     "--urdf {tmp}/u.urdf: the movable joints must be slide_x, slide_z, pitch, wheel_hinge, found slide_x, slide_z, "
+     "pitch, wheel_hinge, spin"),
+    ("urdf-no-tyre", ["--simulator", "pybullet", "--urdf", "{tmp}/u.urdf"],
+     {"u.urdf": _edit(URDF, '<collision name="tyre">', '<collision name="contact">')},
+     "--urdf {tmp}/u.urdf: link 'wheel' has no collision named 'tyre'"),
+    ("urdf-given-an-mjcf", ["--simulator", "pybullet", "--urdf", "{tmp}/m.xml"], {"m.xml": MJCF},
+     "--urdf {tmp}/m.xml: not a URDF: the root element is <mujoco>, not <robot>"),
+    ("urdf-no-pybullet-run", ["--simulator", "mujoco", "--urdf", "{tmp}/u.urdf"], {"u.urdf": URDF},
+     "--urdf: applies to pybullet, pybullet-cylinder, none of which is being run"),
 ]
 
 
@@ -116,3 +209,14 @@ def test_from_the_shell_there_is_no_traceback(tmp_path):
     proc = subprocess.run([sys.executable, str(SCRIPT), "--params", str(tmp_path / "p.toml")], capture_output=True,
                           text=True, timeout=120)
     assert proc.returncode == 2 and proc.stderr == f"compare.py: error: {tmp_path / 'p.toml'}: plant.mf: must be finite, got nan\n"
+
+
+def test_a_model_file_mujoco_rejects_from_the_shell_is_one_line_and_nothing_else(tmp_path):
+    bad = tmp_path / "m.xml"
+    bad.write_text(_edit(MJCF, '<joint name="pitch"', '<joint name="pitch" stiff="1"'))
+    proc = subprocess.run([sys.executable, str(SCRIPT), "--simulator", "mujoco-contact", "--mjcf", str(bad),
+                           "--out", str(tmp_path / "rep")], capture_output=True, text=True, timeout=120)
+    line = _line(MJCF, '<joint name="pitch"')
+    assert proc.returncode == 2 and proc.stdout == ""
+    assert proc.stderr == (f"compare.py: error: --mjcf {bad}: MuJoCo rejects the model: XML Error: Schema violation: "
+                           f"unrecognized attribute: 'stiff'; Element 'joint', line {line}\n")

@@ -12,7 +12,7 @@ import math
 import signal
 import sys
 from pathlib import Path
-from typing import Sequence
+from typing import Any, Sequence
 
 from .compare import Comparison, ToleranceError, compare, load_tolerances
 from .loop import SimulationFailed
@@ -20,6 +20,13 @@ from .outputs import OutputError, write_outputs
 from .params import ParameterError, Params, load_params
 from .scenarios import SCENARIOS, Scenario
 from .simulators import SIMULATORS, SimulatorUnavailable, make_plant
+
+
+#: Model-file options: flag -> (the plant option it sets, the engine module whose simulators take it).
+MODEL_FILE_OPTIONS: dict[str, tuple[str, str]] = {
+    "mjcf": ("model_file", ".engines.mujoco"),
+    "urdf": ("urdf_file", ".engines.pybullet"),
+}
 
 
 class BadInput(Exception):
@@ -42,6 +49,12 @@ def _parser() -> argparse.ArgumentParser:
     p.add_argument("--simulator-params", action="append", default=[], metavar="NAME=FILE.toml",
                    help="give one simulator its own parameter file while the reference keeps --params "
                         "(a deliberate modelling error or a sensitivity study); repeatable")
+    p.add_argument("--mjcf", metavar="FILE",
+                   help="MJCF model for the MuJoCo simulators instead of models/unicycle.xml (the same body, joint, "
+                        "tendon, equality, actuator and geom names; the parameters in use are written into it)")
+    p.add_argument("--urdf", metavar="FILE",
+                   help="URDF model for the PyBullet simulators instead of the one generated from the parameters "
+                        "(the same link and joint names; the parameters in use are written into it)")
     p.add_argument("--duration", type=float, metavar="SECONDS",
                    help="run every scenario for this long instead of its own 5 s (a quick look)")
     p.add_argument("--tolerances", metavar="FILE.toml", help="tolerance file (default: the packaged one)")
@@ -71,18 +84,47 @@ def _scenarios(names: list[str], duration: float | None, params: Params) -> list
     return scenarios
 
 
-def _check_simulators(names: Sequence[str], params: Params, sim_params: dict[str, Params]) -> None:
-    """Build each simulator once, so that an option its engine rejects is bad input, not a failed run."""
+def _simulator_options(args: argparse.Namespace, names: Sequence[str]) -> dict[str, dict[str, Any]]:
+    """Plant options by simulator from ``--mjcf`` / ``--urdf``, for each simulator run (or reference) they concern."""
+    options: dict[str, dict[str, Any]] = {}
+    for flag, (option, module) in MODEL_FILE_OPTIONS.items():
+        path = getattr(args, flag)
+        if path is None:
+            continue
+        concerned = [n for n, s in SIMULATORS.items() if s.target.partition(":")[0] == module]
+        used = [n for n in names if n in concerned]
+        if not used:
+            raise BadInput(f"--{flag}: applies to {', '.join(concerned)}, none of which is being run")
+        for name in used:
+            options.setdefault(name, {})[option] = path
+    return options
+
+
+def _check_simulators(names: Sequence[str], params: Params, sim_params: dict[str, Params],
+                      sim_options: dict[str, dict[str, Any]]) -> None:
+    """Build each simulator once, so that an option its engine rejects is bad input, not a failed run.
+
+    A model file the engine rejects is named by its flag: the engine's ``model_file: FILE: reason`` becomes
+    ``--mjcf FILE: reason``.
+    """
+    flags = {option: flag for flag, (option, _) in MODEL_FILE_OPTIONS.items()}
     for name in names:
+        options = sim_options.get(name, {})
         try:
-            make_plant(name, sim_params.get(name, params)).close()
+            make_plant(name, sim_params.get(name, params), **options).close()
         except SimulatorUnavailable as exc:
             raise BadInput(f"--simulator {name}: {exc}") from None
         except ValueError as exc:
-            raise BadInput(f"--simulator {name}: {exc}") from None
+            message = " ".join(str(exc).split())  # one line, whatever the engine said
+            for option in options:
+                if option in flags and message.startswith(f"{option}: "):
+                    raise BadInput(f"--{flags[option]} {message.removeprefix(f'{option}: ')}") from None
+            raise BadInput(f"--simulator {name}: {message}") from None
 
 
-def parse(argv: Sequence[str] | None) -> tuple[argparse.Namespace, Params, dict[str, Params]]:
+def parse(argv: Sequence[str] | None) -> tuple[argparse.Namespace, Params, dict[str, Params],
+                                               dict[str, dict[str, Any]]]:
+    """The checked arguments, the parameters, the per-simulator parameters and the per-simulator plant options."""
     args = _parser().parse_args(argv)
     args.scenario = _check_names("scenario", args.scenario or list(SCENARIOS), list(SCENARIOS))
     args.simulator = _check_names("simulator", args.simulator or list(SIMULATORS), list(SIMULATORS))
@@ -100,8 +142,10 @@ def parse(argv: Sequence[str] | None) -> tuple[argparse.Namespace, Params, dict[
     args.scenario = _scenarios(args.scenario, args.duration, params)
     for p in sim_params.values():
         _scenarios([s.name for s in args.scenario], args.duration, p)
-    _check_simulators(list(dict.fromkeys([args.reference, *args.simulator])), params, sim_params)
-    return args, params, sim_params
+    names = list(dict.fromkeys([args.reference, *args.simulator]))
+    sim_options = _simulator_options(args, names)
+    _check_simulators(names, params, sim_params, sim_options)
+    return args, params, sim_params, sim_options
 
 
 def _terminate(signum: int, frame: object) -> None:
@@ -119,7 +163,7 @@ def main(argv: Sequence[str] | None = None) -> int:
 
 def _main(argv: Sequence[str] | None) -> int:
     try:
-        args, params, sim_params = parse(argv)
+        args, params, sim_params, sim_options = parse(argv)
         tolerances = load_tolerances(args.tolerances)
         for sim in [args.reference, *args.simulator]:
             tolerances.for_simulator(sim)
@@ -138,7 +182,8 @@ def _main(argv: Sequence[str] | None) -> int:
 
     try:
         comparison = compare(args.scenario, args.simulator, reference=args.reference, params=params,
-                             simulator_params=sim_params, tolerances=tolerances, progress=progress)
+                             simulator_params=sim_params, simulator_options=sim_options, tolerances=tolerances,
+                             progress=progress)
         write_outputs(comparison, Path(args.out))
     except OutputError as exc:
         print(f"compare.py: error: {exc}", file=sys.stderr)

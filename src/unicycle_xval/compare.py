@@ -259,9 +259,10 @@ def judge(traj: Trajectory, ref: Trajectory, reference: str, tolerances: Toleran
     )
 
 
-def run_simulator(name: str, scenario: Scenario, params: Params) -> Trajectory:
-    """Build ``name`` from ``params`` and run ``scenario`` on it."""
-    with make_plant(name, params) as plant:
+def run_simulator(name: str, scenario: Scenario, params: Params,
+                  options: Mapping[str, Any] | None = None) -> Trajectory:
+    """Build ``name`` from ``params`` (with plant ``options`` over its registered ones) and run ``scenario``."""
+    with make_plant(name, params, **(options or {})) as plant:
         return simulate(plant, scenario, params)
 
 
@@ -273,6 +274,7 @@ class Comparison:
     results: list[PairResult]
     references: dict[str, Trajectory]
     scenarios: dict[str, Scenario]
+    simulator_options: Mapping[str, Mapping[str, Any]] = field(default_factory=dict)
 
     @property
     def all_as_expected(self) -> bool:
@@ -286,19 +288,23 @@ def compare(
     reference: str = "lagrange",
     params: Params,
     simulator_params: Mapping[str, Params] | None = None,
+    simulator_options: Mapping[str, Mapping[str, Any]] | None = None,
     tolerances: Tolerances | None = None,
     progress: Callable[[str], None] | None = None,
 ) -> Comparison:
     """Run every (scenario, simulator) and judge it against ``reference`` (which runs with ``params``).
 
     ``simulator_params`` gives a simulator its own parameter set (a deliberate modelling error, or a
-    sensitivity study) while the reference keeps ``params``. A simulator that raises or diverges is
-    ``failed``; the others carry on. A failure of the reference itself raises.
+    sensitivity study) while the reference keeps ``params``. ``simulator_options`` gives a simulator plant
+    options over its registered ones (e.g. ``{"mujoco": {"model_file": "my.xml"}}``), wherever it is built: as
+    a simulator, as the reference, and for the diagnosis. A simulator that raises or diverges is ``failed``;
+    the others carry on. A failure of the reference itself raises.
     """
     from .diagnose import diagnose  # local: diagnose needs the engines, compare does not
 
     tolerances = tolerances or load_tolerances()
     simulator_params = dict(simulator_params or {})
+    simulator_options = {name: dict(options) for name, options in (simulator_options or {}).items()}
     results: list[PairResult] = []
     refs: dict[str, Trajectory] = {}
     used: dict[str, Scenario] = {}
@@ -306,7 +312,7 @@ def compare(
         scenario = SCENARIOS[item] if isinstance(item, str) else item
         sc_name = scenario.name
         used[sc_name] = scenario
-        ref = run_simulator(reference, scenario, params)
+        ref = run_simulator(reference, scenario, params, simulator_options.get(reference))
         refs[sc_name] = ref
         for sim in simulators:
             if progress:
@@ -315,7 +321,8 @@ def compare(
             expected = tolerances.expected_verdict(sc_name, sim, reference)
             t0 = time.perf_counter()
             try:
-                traj = ref if (sim == reference and sim_params == params) else run_simulator(sim, scenario, sim_params)
+                traj = ref if (sim == reference and sim_params == params) else run_simulator(
+                    sim, scenario, sim_params, simulator_options.get(sim))
             except (SimulationFailed, SimulatorUnavailable, RuntimeError, ValueError, ArithmeticError) as exc:
                 results.append(PairResult(sc_name, sim, reference, "failed", expected,
                                           diagnosis=f"{type(exc).__name__}: {exc}"))
@@ -325,6 +332,6 @@ def compare(
             result.run_time_s = time.perf_counter() - t0
             if result.verdict == "flagged":
                 result.diagnosis = diagnose(result, ref, tolerances, scenario=scenario, params=params,
-                                            sim_params=sim_params)
+                                            sim_params=sim_params, simulator_options=simulator_options)
             results.append(result)
-    return Comparison(reference, params, simulator_params, results, refs, used)
+    return Comparison(reference, params, simulator_params, results, refs, used, simulator_options)

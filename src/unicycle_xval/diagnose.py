@@ -8,7 +8,7 @@ does the wheel slip. What is known and explained in the tolerance file is added 
 from __future__ import annotations
 
 import math
-from typing import TYPE_CHECKING, Callable
+from typing import TYPE_CHECKING, Any, Callable, Mapping
 
 import numpy as np
 
@@ -137,11 +137,17 @@ def _slip(result: "PairResult", tolerances: "Tolerances") -> tuple[float | None,
 
 
 def diagnose(result: "PairResult", ref: Trajectory, tolerances: "Tolerances", *, scenario: Scenario,
-             params: Params, sim_params: Params) -> str:
-    """A diagnosis of a flagged pair: first divergence, differing terms, slip, and the known explanation."""
+             params: Params, sim_params: Params,
+             simulator_options: Mapping[str, Mapping[str, Any]] | None = None) -> str:
+    """A diagnosis of a flagged pair: first divergence, differing terms, slip, and the known explanation.
+
+    ``simulator_options``: plant options by simulator name, as given to :func:`~unicycle_xval.compare.compare`.
+    """
     sentences = [_first_divergence(result)]
 
-    with make_plant(result.simulator, sim_params) as sim, make_plant(result.reference, params) as ref_plant:
+    options = simulator_options or {}
+    with make_plant(result.simulator, sim_params, **options.get(result.simulator, {})) as sim, \
+            make_plant(result.reference, params, **options.get(result.reference, {})) as ref_plant:
         terms = term_differences(sim, ref_plant, ref)
         if terms is None:
             terms = acceleration_differences(sim, ref_plant, ref, scenario.actuation)

@@ -1,8 +1,9 @@
 """MuJoCo plants ``mujoco`` (ideal rolling constraint) and ``mujoco-contact`` (frictional contact on a floor).
 
-Both are built from ``models/unicycle.xml`` (``models/scene.xml`` adds the floor) through :class:`mujoco.MjSpec`,
-with every plant number replaced by the parameters in use (:func:`build_spec`); the options an attaching model
-would drop (timestep, integrator, contact cone) are set in code (:func:`build_model`).
+Both are built from ``models/unicycle.xml`` (``models/scene.xml`` adds the floor), or from a user's MJCF with the
+same names (the ``model_file`` option, ``--mjcf``; :func:`read_model_file`), through :class:`mujoco.MjSpec`, with
+every plant number replaced by the parameters in use (:func:`build_spec`); the options an attaching model would
+drop (timestep, integrator, contact cone) are set in code (:func:`build_model`).
 
 Generalised coordinates, by joint name: ``slide_x`` = x, ``slide_z`` = axle height - rw (contact only),
 ``pitch`` = phi, ``wheel_hinge`` = theta - phi. Ideal rolling: the tendon equality ``rolling`` holds the fixed
@@ -16,8 +17,12 @@ torque on the frame reacted by the world (``xfrc_applied`` on body ``frame``); `
 from __future__ import annotations
 
 import math
+import os
+import re
+import xml.etree.ElementTree as ET
 from pathlib import Path
 from typing import Any
+from xml.sax.saxutils import quoteattr
 
 import mujoco
 import numpy as np
@@ -41,6 +46,19 @@ DEFAULT_TIMESTEP = 2.5e-4
 #: ratio of the contact's tangential to normal impedance (elliptic cones): 10 halves the creep of 1
 DEFAULT_IMPRATIO = 10.0
 
+#: What the suite reaches into the model by, kind -> names (models/README.md): a user's model file (the
+#: ``model_file`` option, ``--mjcf``) must have them all. The visual geoms ``spoke`` and ``frame_rod`` are
+#: resized with the parameters when present.
+REQUIRED_NAMES: dict[str, tuple[str, ...]] = {
+    "body": ("frame", "wheel"),
+    "joint": ("slide_x", "slide_z", "pitch", "wheel_hinge"),
+    "tendon": ("wheel_absolute", "slip"),
+    "equality": ("rolling", "clamp_x", "clamp_wheel"),
+    "actuator": ("hub_motor",),
+    "geom": ("tyre",),
+    "key": ("upright",),
+}
+
 
 def model_path(name: str = MODEL_FILE) -> Path:
     """Path of a checked-in model file (``unicycle.xml`` or ``scene.xml``); a clear error if models/ is gone."""
@@ -51,6 +69,55 @@ def model_path(name: str = MODEL_FILE) -> Path:
             "folder, so install the package editable from a clone of the repository (pip install -e .)"
         )
     return path
+
+
+def _one_line(text: str) -> str:
+    """An engine message folded onto one line."""
+    return "; ".join(line.strip() for line in str(text).splitlines() if line.strip())
+
+
+def _model_file_error(path: str | os.PathLike, reason: str) -> ValueError:
+    return ValueError(f"model_file: {os.fspath(path)}: {reason}")
+
+
+def read_model_file(path: str | os.PathLike) -> mujoco.MjSpec:
+    """Parse the MJCF file ``path`` into an :class:`mujoco.MjSpec` and check that it compiles and has every name
+    in :data:`REQUIRED_NAMES`.
+
+    A file that cannot be read, is not well-formed XML, is rejected by MuJoCo or lacks a name raises
+    ``ValueError("model_file: PATH: reason")``, on one line, with the line number where MuJoCo or the XML
+    parser gives one.
+    """
+    file = Path(path)
+    try:
+        data = file.read_bytes()
+    except FileNotFoundError:
+        raise _model_file_error(path, "model file not found") from None
+    except OSError as exc:
+        raise _model_file_error(path, f"cannot read model file ({exc.__class__.__name__})") from None
+    try:
+        spec = mujoco.MjSpec.from_file(str(file))
+    except ValueError as exc:
+        try:  # expat is stricter than MuJoCo's parser: asked only for the line of what MuJoCo refused
+            ET.fromstring(data)
+        except ET.ParseError as xml_exc:
+            raise _model_file_error(path, f"malformed XML ({xml_exc})") from None
+        raise _model_file_error(path, f"MuJoCo rejects the model: {_one_line(exc)}") from None
+    for kind, names in REQUIRED_NAMES.items():
+        for name in names:
+            if getattr(spec, kind)(name) is None:
+                raise _model_file_error(path, f"no {kind} named {name!r} (the MuJoCo simulators need: "
+                                              + "; ".join(f"{k} {', '.join(v)}" for k, v in REQUIRED_NAMES.items())
+                                              + ")")
+    for body in REQUIRED_NAMES["body"]:
+        if not spec.body(body).explicitinertial or spec.body(body).inertia[1] <= 0:
+            raise _model_file_error(path, f"body {body!r} needs an explicit <inertial> with diaginertia "
+                                          "(the suite writes the parameters into it)")
+    try:
+        spec.compile()  # here, not in the scene that includes the file, MuJoCo's messages give the file's lines
+    except ValueError as exc:
+        raise _model_file_error(path, f"MuJoCo rejects the model: {_one_line(exc)}") from None
+    return spec
 
 
 def apply_params(spec: mujoco.MjSpec, params: Params) -> None:
@@ -70,9 +137,11 @@ def apply_params(spec: mujoco.MjSpec, params: Params) -> None:
     wheel.inertia = _scaled_inertia(wheel.inertia, p.Iw)
 
     tyre, spoke, rod = spec.geom("tyre"), spec.geom("spoke"), spec.geom("frame_rod")
-    spoke.size = [spoke.size[0] * p.rw / tyre.size[0], spoke.size[1], spoke.size[2]]  # visual
+    if spoke is not None:  # visual
+        spoke.size = [spoke.size[0] * p.rw / tyre.size[0], spoke.size[1], spoke.size[2]]
     tyre.size = [p.rw, tyre.size[1], 0.0]
-    rod.pos, rod.size = [0.0, 0.0, p.rf], [rod.size[0], p.rf, 0.0]  # visual: axle to 2 rf
+    if rod is not None:  # visual: axle to 2 rf
+        rod.pos, rod.size = [0.0, 0.0, p.rf], [rod.size[0], p.rf, 0.0]
 
     # MuJoCo 4 damping is (linear, polynomial terms...): Table 1 friction is linear only.
     spec.joint("pitch").damping = [p.mu_phi, 0.0, 0.0]
@@ -97,14 +166,20 @@ def _replace_fixed_tendon(spec: mujoco.MjSpec, name: str, coefs: dict[str, float
         tendon.wrap_joint(joint, coef)
 
 
-def build_spec(params: Params = DEFAULT, *, contact: bool = False) -> mujoco.MjSpec:
+def build_spec(params: Params = DEFAULT, *, contact: bool = False,
+               model_file: str | os.PathLike | None = None) -> mujoco.MjSpec:
     """The unicycle for ``params`` as an editable :class:`mujoco.MjSpec`.
 
-    ``contact=False``: ``unicycle.xml`` rolling ideally (equality ``rolling`` active), without ``slide_z`` (the
-    axle height is rw for good) and with the tyre's collisions off. ``contact=True``: ``scene.xml``, the wheel
-    on the floor by frictional contact. The solver options are the file's: :func:`build_model` sets them.
+    ``model_file`` is the robot's MJCF (default ``models/unicycle.xml``; see :func:`read_model_file` for what a
+    user's file needs). ``contact=False``: that model rolling ideally (equality ``rolling`` active), without
+    ``slide_z`` (the axle height is rw for good) and with the tyre's collisions off. ``contact=True``:
+    ``models/scene.xml`` with its ``<include>`` pointed at the model, the wheel on the floor by frictional
+    contact. The solver options are the file's: :func:`build_model` sets them.
     """
-    spec = mujoco.MjSpec.from_file(str(model_path(SCENE_FILE if contact else MODEL_FILE)))
+    model = model_path(MODEL_FILE) if model_file is None else model_file
+    spec = read_model_file(model)
+    if contact:
+        spec = mujoco.MjSpec.from_string(_scene_text(model))
     apply_params(spec, params)
     if not contact:
         spec.delete(spec.joint("slide_z"))
@@ -116,9 +191,22 @@ def build_spec(params: Params = DEFAULT, *, contact: bool = False) -> mujoco.MjS
     return spec
 
 
+def _scene_text(model_file: str | os.PathLike) -> str:
+    """``models/scene.xml`` with its one ``<include file="unicycle.xml"/>`` pointed at ``model_file``: the floor's
+    settings stay in the scene file."""
+    text = model_path(SCENE_FILE).read_text(encoding="utf-8")
+    # Text, not ElementTree: MuJoCo's parser accepts what expat does not (scene.xml has "--" in a comment).
+    include = re.compile(rf'<include\s+file="{re.escape(MODEL_FILE)}"\s*/>')
+    text, count = include.subn(lambda _: f'<include file={quoteattr(os.path.abspath(model_file))}/>', text)
+    if count != 1:
+        raise RuntimeError(f"{SCENE_FILE}: expected one <include file=\"{MODEL_FILE}\"/>, found {count}")
+    return text
+
+
 def build_model(params: Params = DEFAULT, *, contact: bool = False, timestep: float = DEFAULT_TIMESTEP,
                 integrator: str = "RK4", cone: str = "elliptic", impratio: float = DEFAULT_IMPRATIO,
-                constraint_timeconst: float | None = None) -> mujoco.MjModel:
+                constraint_timeconst: float | None = None,
+                model_file: str | os.PathLike | None = None) -> mujoco.MjModel:
     """Compile :func:`build_spec` with the options set in code: ``timestep`` [s], ``integrator``, the contact
     ``cone`` and ``impratio``, the Newton solver converged to 1e-12, energy computed.
 
@@ -134,7 +222,7 @@ def build_model(params: Params = DEFAULT, *, contact: bool = False, timestep: fl
             math.isfinite(constraint_timeconst) and constraint_timeconst >= 2.0 * timestep):
         raise ValueError(f"constraint_timeconst: must be a number of seconds >= 2 x timestep = {2 * timestep!r}, "
                          f"got {constraint_timeconst!r}")
-    spec = build_spec(params, contact=contact)
+    spec = build_spec(params, contact=contact, model_file=model_file)
     opt = spec.option
     opt.timestep = float(timestep)
     opt.integrator = INTEGRATORS[integrator]
@@ -145,7 +233,28 @@ def build_model(params: Params = DEFAULT, *, contact: bool = False, timestep: fl
     opt.enableflags |= mujoco.mjtEnableBit.mjENBL_ENERGY
     for eq in spec.equalities:
         eq.solref = [float(constraint_timeconst), 1.0]
-    return spec.compile()
+    where = model_path(MODEL_FILE) if model_file is None else model_file
+    try:
+        model = spec.compile()
+    except ValueError as exc:
+        raise _model_file_error(where, f"MuJoCo rejects the model: {_one_line(exc)}") from None
+    _check_params_reached(model, params, where)
+    return model
+
+
+def _check_params_reached(model: mujoco.MjModel, params: Params, where: str | os.PathLike) -> None:
+    """Read back the plant numbers the compiled model really uses: a model file whose compiler settings override
+    them (e.g. ``inertiafromgeom="true"``) is rejected rather than simulated with other numbers."""
+    p = params.plant
+    frame, wheel = model.body("frame"), model.body("wheel")
+    found = {"frame mass mf": (frame.mass[0], p.mf), "frame inertia If": (frame.inertia[1], p.If),
+             "frame centre of mass rf": (frame.ipos[2], p.rf), "wheel mass mw": (wheel.mass[0], p.mw),
+             "wheel inertia Iw": (wheel.inertia[1], p.Iw), "tyre radius rw": (model.geom("tyre").size[0], p.rw),
+             "gravity g": (-model.opt.gravity[2], p.g)}
+    for what, (used, wanted) in found.items():
+        if not math.isclose(used, wanted, rel_tol=1e-9):
+            raise _model_file_error(where, f"the compiled model uses {what} = {float(used):.6g}, not the parameter "
+                                           f"{wanted:.6g} written into it (check its <compiler> settings)")
 
 
 def _check_options(*, timestep: Any, integrator: Any, cone: Any, impratio: Any) -> None:
@@ -165,7 +274,8 @@ class MujocoPlant(Plant):
     """The unicycle in MuJoCo, rolling ideally (``contact=False``) or by frictional contact (``contact=True``).
 
     Options: ``timestep`` [s], which must divide the control interval 1/rate_hz; ``integrator``; for contact
-    the friction ``cone`` and ``impratio`` (see :func:`build_model`). Diagnostics: ``constraint_residual_m``,
+    the friction ``cone`` and ``impratio`` (see :func:`build_model`); ``model_file``, a user's MJCF in place of
+    ``models/unicycle.xml`` (:func:`read_model_file`). Diagnostics: ``constraint_residual_m``,
     the largest violation of the active kinematic constraint at the wheel rim [m] (``mujoco``); ``slip_m`` =
     x - rw theta, ``penetration_m`` = the tyre's depth in the floor and ``traction_ratio`` = |F_t| / F_n, the
     friction coefficient the contact needs (``mujoco-contact``).
@@ -173,13 +283,16 @@ class MujocoPlant(Plant):
 
     def __init__(self, params: Params, *, contact: bool, timestep: float = DEFAULT_TIMESTEP,
                  integrator: str = "RK4", cone: str = "elliptic", impratio: float = DEFAULT_IMPRATIO,
-                 constraint_timeconst: float | None = None, **unknown: Any) -> None:
+                 constraint_timeconst: float | None = None, model_file: str | os.PathLike | None = None,
+                 **unknown: Any) -> None:
         super().__init__(params)
         if unknown:
             raise ValueError(f"{', '.join(sorted(unknown))}: unknown option for the MuJoCo plant (expected: "
-                             "contact, timestep, integrator, cone, impratio, constraint_timeconst)")
+                             "contact, timestep, integrator, cone, impratio, constraint_timeconst, model_file)")
         if not isinstance(contact, bool):
             raise ValueError(f"contact: must be True or False, got {contact!r}")
+        if model_file is not None and not isinstance(model_file, (str, os.PathLike)):
+            raise ValueError(f"model_file: must be a path or None, got {model_file!r}")
         _check_options(timestep=timestep, integrator=integrator, cone=cone, impratio=impratio)
         dt = params.controller.dt
         steps = dt / timestep
@@ -193,8 +306,9 @@ class MujocoPlant(Plant):
         self.name = "mujoco-contact" if contact else "mujoco"
         self.diagnostic_names = (("slip_m", "penetration_m", "traction_ratio") if contact
                                  else ("constraint_residual_m",))
+        self.model_file = model_file
         self.model = build_model(params, contact=contact, timestep=timestep, integrator=integrator, cone=cone,
-                                 impratio=impratio, constraint_timeconst=constraint_timeconst)
+                                 impratio=impratio, constraint_timeconst=constraint_timeconst, model_file=model_file)
         self.data = mujoco.MjData(self.model)
         m = self.model
         joints = ("slide_x", "slide_z", "pitch", "wheel_hinge") if contact else ("slide_x", "pitch", "wheel_hinge")

@@ -18,6 +18,11 @@ contact slop, sleeping, restitution, rolling and spinning friction. Table 1's vi
 explicit joint torques on every engine step, from the rates sensed at the start of that step, and the control
 torque is re-sent before every ``stepSimulation`` (``TORQUE_CONTROL`` lasts one step).
 
+A user's URDF (the ``urdf_file`` option, ``--urdf``) replaces the generated text: :func:`read_urdf` checks it
+(readable, well-formed, the names and the joint chain above, urdfdom's ``check_urdf`` where installed) and
+:func:`urdf_from_file` writes the parameters in use into it by name, taking every number that :func:`urdf_text`
+derives from them (inertials, the wheel's contact shape, the axle height, the clamp) from the generated model.
+
 Clamped rig (Section 7.1): the axle is pinned by turning ``slide_x`` and ``slide_z`` into fixed joints and the
 wheel-ground contact is switched off. The clamp also holds the wheel from turning; since the wheel's centre of
 mass is on the axle its absolute rotation is inertially decoupled from ``phi``, and every torque on the wheel
@@ -27,9 +32,18 @@ stays at 0 (a test checks this).
 
 from __future__ import annotations
 
+import copy
+import ctypes
+import functools
 import math
 import os
+import re
+import shutil
+import site
+import subprocess
+import sys
 import tempfile
+import xml.etree.ElementTree as ET
 from pathlib import Path
 from typing import Literal
 
@@ -40,8 +54,6 @@ def _import_pybullet():
     """Import pybullet without the "pybullet build time" line its C code prints to stderr on import, which
     would otherwise stand among the progress and error lines of the command-line tools (import errors still
     surface: they are Python exceptions, not stderr output)."""
-    import sys
-
     sys.stderr.flush()
     saved = os.dup(2)
     try:
@@ -85,6 +97,11 @@ WHEEL_WIDTH = 0.04
 #: Radius of the frame rod [m], as in the MJCF: Table 1's If = mf (2 rf)^2 / 12 is a slender rod from the axle to
 #: 2 rf, so the inertia about the rod's own axis is mf r^2 / 2. It never enters planar motion.
 FRAME_ROD_RADIUS = 0.02
+
+
+#: Names a user's URDF must have (models/README.md, "Names"): links, joints, and the wheel's collision.
+REQUIRED_LINKS: tuple[str, ...] = ("frame", "wheel")
+WHEEL_COLLISION = "tyre"
 
 
 def _f(value: float) -> str:
@@ -236,6 +253,169 @@ def urdf_text(
 """
 
 
+# --- a user's URDF file -----------------------------------------------------------------------------------------
+def _urdf_file_error(path: str | os.PathLike, reason: str) -> ValueError:
+    return ValueError(f"urdf_file: {os.fspath(path)}: {reason}")
+
+
+def _named(root: ET.Element, tag: str, name: str) -> ET.Element | None:
+    """The top-level ``<tag name="name">`` (not, e.g., a transmission's ``<joint>``), or None."""
+    return next((e for e in root.findall(tag) if e.get("name") == name), None)
+
+
+def _link_of(joint: ET.Element, end: str) -> str | None:
+    elem = joint.find(end)
+    return None if elem is None else elem.get("link")
+
+
+def read_urdf(path: str | os.PathLike) -> ET.Element:
+    """Read and check a user's URDF file; returns its root element.
+
+    The file must be well-formed XML with a ``<robot>`` root, the links ``frame`` and ``wheel`` (with the
+    collision ``tyre``), and the movable joints ``slide_x``, ``slide_z``, ``pitch``, ``wheel_hinge`` and no
+    other, chained in that order with ``pitch`` carrying ``frame`` and ``wheel_hinge`` carrying ``wheel``
+    (Bullet's generalised coordinates follow the chain). Where urdfdom's ``check_urdf`` is installed it must
+    accept the file too. Otherwise ``ValueError("urdf_file: PATH: reason")``, on one line.
+    """
+    try:
+        data = Path(path).read_bytes()
+    except FileNotFoundError:
+        raise _urdf_file_error(path, "URDF file not found") from None
+    except OSError as exc:
+        raise _urdf_file_error(path, f"cannot read URDF file ({exc.__class__.__name__})") from None
+    try:
+        root = ET.fromstring(data)
+    except ET.ParseError as exc:
+        raise _urdf_file_error(path, f"malformed XML ({exc})") from None
+    if root.tag != "robot":
+        raise _urdf_file_error(path, f"not a URDF: the root element is <{root.tag}>, not <robot>")
+    for name in REQUIRED_LINKS:
+        if _named(root, "link", name) is None:
+            raise _urdf_file_error(path, f"no link named {name!r} (the PyBullet simulators need the links "
+                                         f"{', '.join(REQUIRED_LINKS)} and the joints {', '.join(JOINTS)})")
+    joints = {e.get("name"): e for e in root.findall("joint")}
+    for name in JOINTS:
+        if name not in joints:
+            raise _urdf_file_error(path, f"no joint named {name!r} (the PyBullet simulators need the links "
+                                         f"{', '.join(REQUIRED_LINKS)} and the joints {', '.join(JOINTS)})")
+    wheel = _named(root, "link", "wheel")
+    if next((c for c in wheel.findall("collision") if c.get("name") == WHEEL_COLLISION), None) is None:
+        raise _urdf_file_error(path, f"link 'wheel' has no collision named {WHEEL_COLLISION!r} (its contact shape)")
+    movable = [n for n, e in joints.items() if e.get("type") != "fixed"]
+    if sorted(movable) != sorted(JOINTS):
+        raise _urdf_file_error(path, f"the movable joints must be {', '.join(JOINTS)}, found {', '.join(movable)}")
+    for above, below in zip(JOINTS, JOINTS[1:]):
+        if _link_of(joints[below], "parent") != _link_of(joints[above], "child"):
+            raise _urdf_file_error(path, f"joint {below!r} must have as parent link the child of {above!r} "
+                                         f"({_link_of(joints[above], 'child')!r}), found "
+                                         f"{_link_of(joints[below], 'parent')!r}")
+    for joint, link in (("pitch", "frame"), ("wheel_hinge", "wheel")):
+        if _link_of(joints[joint], "child") != link:
+            raise _urdf_file_error(path, f"joint {joint!r} must have child link {link!r}, found "
+                                         f"{_link_of(joints[joint], 'child')!r}")
+    file = Path(path).resolve()
+    stat = file.stat()
+    rejected = _urdfdom_errors(str(file), stat.st_mtime_ns, stat.st_size)
+    if rejected:
+        raise _urdf_file_error(path, f"urdfdom's check_urdf rejects it: {rejected}")
+    return root
+
+
+def check_urdf_binary() -> str | None:
+    """urdfdom's ``check_urdf`` (``pip install cmeel-urdfdom``), or None when it is not installed."""
+    candidates = [shutil.which("check_urdf"), str(Path(sys.executable).parent / "check_urdf")]
+    candidates += [str(Path(d) / "cmeel.prefix" / "bin" / "check_urdf") for d in site.getsitepackages()]
+    return next((c for c in candidates if c and os.access(c, os.X_OK)), None)
+
+
+@functools.lru_cache(maxsize=32)
+def _urdfdom_errors(path: str, mtime_ns: int, size: int) -> str | None:
+    """check_urdf's complaint about ``path`` on one line, or None if it accepts the file or is not installed.
+    Cached on the file's modification time and size: a plant reads its model file once per run."""
+    binary = check_urdf_binary()
+    if binary is None:
+        return None
+    try:
+        out = subprocess.run([binary, path], capture_output=True, text=True, timeout=60)
+    except (OSError, subprocess.TimeoutExpired):
+        return None
+    if out.returncode == 0:
+        return None
+    lines = [line.strip() for line in (out.stderr + out.stdout).splitlines() if line.strip()]
+    # Drop urdfdom's own source locations ("at line 262 in .../model.cpp") and its closing line.
+    kept = [re.sub(r"^Error:\s*", "", line) for line in lines
+            if not re.match(r"at line \d+ in \S+\.cpp$", line) and line != "ERROR: Model Parsing the xml failed"]
+    return "; ".join(kept or lines) or f"exit code {out.returncode}"
+
+
+def _replace_children(target: ET.Element, source: ET.Element, tags: tuple[str, ...]) -> None:
+    """Replace ``target``'s children with these tags by copies of ``source``'s (at the first one's place)."""
+    for tag in tags:
+        old = target.findall(tag)
+        at = list(target).index(old[0]) if old else len(target)
+        for elem in old:
+            target.remove(elem)
+        for i, elem in enumerate(source.findall(tag)):
+            target.insert(at + i, copy.deepcopy(elem))
+
+
+def urdf_from_file(root: ET.Element, plant: PlantParams, *, wheel_shape: WheelShape = "sphere",
+                   clamped: bool = False, wheel_width: float = WHEEL_WIDTH) -> str:
+    """The user's URDF ``root`` (from :func:`read_urdf`) with the parameters written in, as text.
+
+    Everything :func:`urdf_text` derives from the parameters and options is copied by name from the generated
+    model: the inertials of ``frame`` and ``wheel``, the origin and geometry of the collision ``tyre`` (the
+    sphere / cylinder swap) and of the visuals ``frame_rod`` and ``wheel_disk`` where present, the origin of
+    ``slide_z`` (the axle height rw), and the type of the slides (fixed on the clamped rig, which drops their
+    axis, limit and dynamics). Everything else stays as the user wrote it.
+    """
+    generated = ET.fromstring(urdf_text(plant, wheel_shape=wheel_shape, clamped=clamped, wheel_width=wheel_width))
+    edited = copy.deepcopy(root)
+    for link in REQUIRED_LINKS:
+        mine, theirs = _named(edited, "link", link), _named(generated, "link", link)
+        _replace_children(mine, theirs, ("inertial",))
+        for part in ("visual", "collision"):
+            for elem in theirs.findall(part):
+                target = next((e for e in mine.findall(part) if e.get("name") == elem.get("name")), None)
+                if target is not None:
+                    _replace_children(target, elem, ("origin", "geometry"))
+    for name in ("slide_x", "slide_z"):
+        mine, theirs = _named(edited, "joint", name), _named(generated, "joint", name)
+        mine.set("type", theirs.get("type"))
+        _replace_children(mine, theirs, tuple(t for t in ("axis", "limit", "dynamics") if theirs.find(t) is None))
+    _replace_children(_named(edited, "joint", "slide_z"), _named(generated, "joint", "slide_z"), ("origin",))
+    return ET.tostring(edited, encoding="unicode")
+
+
+@functools.cache
+def _libc() -> ctypes.CDLL:
+    return ctypes.CDLL(None)
+
+
+def _load_quietly(path: str, **kwargs: object) -> tuple[int | None, str]:
+    """``pybullet.loadURDF(path, **kwargs)`` with Bullet's messages (printed on the C stdout) captured:
+    (body id or None if Bullet refused the file, the messages on one line)."""
+    libc = _libc()
+    sys.stdout.flush()
+    libc.fflush(None)
+    saved = os.dup(1)
+    with tempfile.TemporaryFile() as sink:
+        os.dup2(sink.fileno(), 1)
+        try:
+            body = pybullet.loadURDF(path, **kwargs)
+        except pybullet.error:
+            body = None
+        finally:
+            libc.fflush(None)
+            os.dup2(saved, 1)
+            os.close(saved)
+        sink.seek(0)
+        text = sink.read().decode(errors="replace")
+    # Bullet prints "b3Error[file,line]:\n<message>", a message in pieces (e.g. "... for joint ", "tip").
+    pieces = re.split(r"b3(?:Error|Warning|Printf)\[[^\]]*\]:", text)
+    return body, ": ".join(" ".join(p.split()) for p in pieces if p.strip())
+
+
 class PybulletPlant(Plant):
     """The URDF unicycle in a DIRECT PyBullet server, wheel rolling on a plane by frictional contact.
 
@@ -243,7 +423,9 @@ class PybulletPlant(Plant):
     ``timestep`` [s] (the engine step; must divide the control interval), ``solver_iterations`` (Bullet's
     constraint solver iterations per step), ``contact_friction`` (the combined Coulomb coefficient of
     wheel and ground, Bullet multiplies the two), ``implicit_cylinder`` (use Bullet's exact cylinder rather
-    than the faceted hull it builds by default; only with ``wheel_shape="cylinder"``), ``wheel_width`` [m].
+    than the faceted hull it builds by default; only with ``wheel_shape="cylinder"``), ``wheel_width`` [m],
+    ``urdf_file`` (a user's URDF in place of the generated one, see :func:`read_urdf`; the parameters in use
+    are written into it).
     """
 
     diagnostic_names = ("slip_m", "penetration_m", "normal_force_N")
@@ -251,7 +433,7 @@ class PybulletPlant(Plant):
     def __init__(
         self, params: Params, *, wheel_shape: WheelShape = "sphere", timestep: float = 1e-4,
         solver_iterations: int = 50, contact_friction: float = 1.0, implicit_cylinder: bool = False,
-        wheel_width: float = WHEEL_WIDTH,
+        wheel_width: float = WHEEL_WIDTH, urdf_file: str | os.PathLike | None = None,
     ) -> None:
         super().__init__(params)
         if wheel_shape not in WHEEL_SHAPES:
@@ -268,6 +450,8 @@ class PybulletPlant(Plant):
             raise ValueError("implicit_cylinder: only applies with wheel_shape='cylinder'")
         if not _positive_number(wheel_width):
             raise ValueError(f"wheel_width: must be a positive number of metres, got {wheel_width!r}")
+        if urdf_file is not None and not isinstance(urdf_file, (str, os.PathLike)):
+            raise ValueError(f"urdf_file: must be a path or None, got {urdf_file!r}")
         h = params.controller.dt
         ratio = h / timestep
         if abs(ratio - round(ratio)) > 1e-9 * ratio or round(ratio) < 1:
@@ -282,6 +466,8 @@ class PybulletPlant(Plant):
         self.contact_friction = float(contact_friction)
         self.implicit_cylinder = implicit_cylinder
         self.wheel_width = float(wheel_width)
+        self.urdf_file = urdf_file
+        self._urdf_root = None if urdf_file is None else read_urdf(urdf_file)
         self.client = pybullet.connect(pybullet.DIRECT)
         self.body = self.ground = -1
         self.joints: dict[str, int] = {}
@@ -290,7 +476,13 @@ class PybulletPlant(Plant):
         self.actuation: Actuation = "paper"
         self._kin_client = -1  # a second server holding the free model, for terms() only
         self._kin_body = -1
-        self._build(clamped=False)
+        try:
+            if urdf_file is not None:  # a user's URDF: both variants load, or it is refused here
+                self._build(clamped=True)
+            self._build(clamped=False)
+        except ValueError:  # no server left behind
+            self.close()
+            raise
 
     # --- model ---------------------------------------------------------------------------------------------
     def _build(self, *, clamped: bool) -> None:
@@ -336,10 +528,14 @@ class PybulletPlant(Plant):
         self.clamped = clamped
 
     def _load(self, cid: int, *, clamped: bool) -> int:
-        """Load the URDF generated from the parameters in use into server ``cid``; returns the body id."""
+        """Load the URDF for the parameters in use (generated, or the user's ``urdf_file`` with them written in)
+        into server ``cid``; returns the body id."""
         pb = pybullet
-        text = urdf_text(self.params.plant, wheel_shape=self.wheel_shape, clamped=clamped,
-                         wheel_width=self.wheel_width)
+        options = dict(wheel_shape=self.wheel_shape, clamped=clamped, wheel_width=self.wheel_width)
+        if self._urdf_root is None:
+            text = urdf_text(self.params.plant, **options)
+        else:
+            text = urdf_from_file(self._urdf_root, self.params.plant, **options)
         # Without URDF_USE_INERTIA_FROM_FILE Bullet recomputes every inertia from the collision shapes.
         flags = pb.URDF_USE_INERTIA_FROM_FILE
         if self.implicit_cylinder:
@@ -348,9 +544,15 @@ class PybulletPlant(Plant):
         try:
             with os.fdopen(fd, "w", encoding="utf-8") as fh:
                 fh.write(text)
-            return pb.loadURDF(path, useFixedBase=True, flags=flags, physicsClientId=cid)
+            body, messages = _load_quietly(path, useFixedBase=True, flags=flags, physicsClientId=cid)
         finally:
             os.unlink(path)
+        if body is None:
+            reason = f"PyBullet cannot load it: {messages or 'Cannot load URDF file.'}"
+            if self.urdf_file is None:
+                raise RuntimeError(f"the generated URDF: {reason}")
+            raise _urdf_file_error(self.urdf_file, reason)
+        return body
 
     # --- the Plant contract --------------------------------------------------------------------------------
     def reset(self, state: np.ndarray, *, clamped: bool, actuation: Actuation) -> None:
