@@ -136,3 +136,51 @@ def test_the_cylinder_diagnosis_names_slip_not_the_step(run):
     assert result.verdict == "flagged" and result.as_expected
     assert "comes from the contact" in result.diagnosis and "The wheel slips" in result.diagnosis
     assert "refine" not in result.diagnosis
+
+
+class EngineError(Exception):
+    """Stands for an engine's own exception type (pybullet.error and mujoco.FatalError derive from Exception)."""
+
+
+class RaisesEngineError(AnalyticPlant):
+    def advance(self, tau):
+        raise EngineError("the physics server went away")
+
+
+def test_an_engine_error_of_any_type_fails_that_pair_only(monkeypatch):
+    monkeypatch.setitem(SIMULATORS, "raises", SimulatorSpec("raises", f"{__name__}:RaisesEngineError", "raises"))
+    tol = load_tolerances()
+    monkeypatch.setitem(tol.by_simulator, "raises", tol.for_simulator("lagrange"))
+    failed, paper = compare(["small-angle-5deg"], ["raises", "paper"], params=DEFAULT, tolerances=tol).results
+    assert failed.verdict == "failed" and failed.diagnosis == "EngineError: the physics server went away"
+    assert failed.metrics["max_abs_phi_err_rad"] is None  # the keys are there, with no value
+    assert paper.verdict == "agree"
+
+
+def test_a_failing_diagnosis_keeps_the_verdict(monkeypatch):
+    import unicycle_xval.diagnose as diagnose_module
+
+    def broken(*args, **kwargs):
+        raise RuntimeError("no terms today")
+
+    monkeypatch.setattr(diagnose_module, "diagnose", broken)
+    (result,) = compare(["fig8-closed-loop"], ["paper"], params=DEFAULT).results
+    assert result.verdict == "flagged" and result.diagnosis == "diagnosis failed: RuntimeError: no terms today"
+
+
+def test_the_headline_diagnosis_names_the_paper_terms_and_their_laws():
+    (result,) = compare(["fig7-open-loop"], ["paper"], params=DEFAULT).results
+    d = result.diagnosis
+    assert "M[phi,phi] differs by up to 1.35 kg m^2" in d and "growing as sin^2(phi)" in d
+    assert "C[phi] differs" in d and "growing as phi_dot^2 sin(phi) cos(phi)" in d
+    assert "M[theta,theta]" not in d and "G[phi]" not in d  # the models share everything else
+    # mf rf^2 = 15 * 0.09 = 1.35 kg m^2: the whole missing term, reached near phi = 90 deg
+
+
+def test_on_the_clamped_rig_only_the_phi_row_is_named():
+    heavy = DEFAULT.replace(plant={"mf": 1.1 * DEFAULT.plant.mf})
+    (result,) = compare(["fig14-clamped-30deg"], ["mujoco"], params=DEFAULT,
+                        simulator_params={"mujoco": heavy}).results
+    assert result.verdict == "flagged"
+    assert "M[phi,phi] differs" in result.diagnosis and "G[phi] differs" in result.diagnosis
+    assert "M[theta" not in result.diagnosis and "C[theta]" not in result.diagnosis

@@ -63,10 +63,10 @@ def _parser() -> argparse.ArgumentParser:
     return p
 
 
-def _check_names(kind: str, names: Sequence[str], valid: Sequence[str]) -> list[str]:
+def _check_names(kind: str, names: Sequence[str], valid: Sequence[str], *, flag: str | None = None) -> list[str]:
     for name in names:
         if name not in valid:
-            raise BadInput(f"--{kind}: unknown {kind} {name!r} (expected one of: {', '.join(valid)})")
+            raise BadInput(f"--{flag or kind}: unknown {kind} {name!r} (expected one of: {', '.join(valid)})")
     return list(dict.fromkeys(names))  # keep order, drop repeats
 
 
@@ -135,10 +135,16 @@ def parse(argv: Sequence[str] | None) -> tuple[argparse.Namespace, Params, dict[
         name, sep, path = item.partition("=")
         if not sep or not path:
             raise BadInput(f"--simulator-params: expected NAME=FILE.toml, got {item!r}")
-        _check_names("simulator", [name], list(SIMULATORS))
+        _check_names("simulator", [name], list(SIMULATORS), flag="simulator-params")
         if name not in args.simulator:
             raise BadInput(f"--simulator-params: {name!r} is not among the simulators being run")
-        sim_params[name] = load_params(path)
+        if name == args.reference:
+            raise BadInput(f"--simulator-params: {name!r} is the reference; give the reference its parameters "
+                           "with --params")
+        own = sim_params[name] = load_params(path)
+        if own.controller.rate_hz != params.controller.rate_hz:
+            raise BadInput(f"--simulator-params {item}: controller.rate_hz = {own.controller.rate_hz:g} differs from "
+                           f"the reference's {params.controller.rate_hz:g}: both must be sampled at the same instants")
     args.scenario = _scenarios(args.scenario, args.duration, params)
     for p in sim_params.values():
         _scenarios([s.name for s in args.scenario], args.duration, p)
@@ -204,5 +210,5 @@ def _print_matrix(comparison: Comparison) -> None:
     for r in comparison.results:
         mark = "" if r.as_expected else f"   <-- UNEXPECTED (expected {r.expected})"
         figs = (f"max|dphi| {r.metrics['max_abs_phi_err_deg']:.3g} deg, max|dx| {r.metrics['max_abs_x_err_m'] * 1e3:.3g} mm"
-                if r.metrics else r.diagnosis)
+                if r.verdict != "failed" else r.diagnosis)
         print(f"{r.scenario:25s} {r.simulator:18s} {r.verdict:8s} {figs}{mark}")

@@ -15,10 +15,10 @@ from typing import Any, Callable, Iterable, Mapping, Sequence
 
 import numpy as np
 
-from .loop import SimulationFailed, simulate
+from .loop import simulate
 from .params import Params
 from .scenarios import SCENARIOS, Scenario
-from .simulators import SIMULATORS, SimulatorUnavailable, make_plant
+from .simulators import SIMULATORS, make_plant
 from .trajectory import Trajectory
 
 VERDICTS = ("agree", "flagged", "failed")
@@ -192,7 +192,7 @@ def scenario_figures(traj: Trajectory, scenario: Scenario, params: Params) -> di
     """The scenario's own figures for one trajectory: final pitch, overshoot, settling time, saturation.
 
     The target is upright for a closed-loop run and hanging down (phi = pi) for an open-loop fall. Settling time is
-    the last instant at which |phi - target| is outside 2 % of the initial distance to the target; overshoot is
+    the first instant from which |phi - target| stays within 2 % of the initial distance to the target; overshoot is
     the largest excursion past the target, away from the start (closed loop only).
     """
     target = 0.0 if scenario.control else math.pi
@@ -209,6 +209,11 @@ def scenario_figures(traj: Trajectory, scenario: Scenario, params: Params) -> di
             "settling_time_s": settling, "time_saturated_s": saturated}
 
 
+#: A failed pair has no errors to report: the metric keys are there, with no value (null in summary.json).
+FAILED_METRICS: dict[str, float | None] = {"max_abs_phi_err_rad": None, "rms_phi_err_rad": None,
+                                           "max_abs_x_err_m": None, "max_abs_phi_err_deg": None}
+
+
 # --- results ----------------------------------------------------------------------------------------------
 @dataclass
 class PairResult:
@@ -219,7 +224,7 @@ class PairResult:
     reference: str
     verdict: str
     expected: str
-    metrics: dict[str, float] = field(default_factory=dict)
+    metrics: dict[str, float | None] = field(default_factory=dict)
     diagnosis: str = ""
     first_exceedance: tuple[float, str] | None = None
     figures: dict[str, float | None] = field(default_factory=dict)
@@ -323,15 +328,19 @@ def compare(
             try:
                 traj = ref if (sim == reference and sim_params == params) else run_simulator(
                     sim, scenario, sim_params, simulator_options.get(sim))
-            except (SimulationFailed, SimulatorUnavailable, RuntimeError, ValueError, ArithmeticError) as exc:
-                results.append(PairResult(sc_name, sim, reference, "failed", expected,
-                                          diagnosis=f"{type(exc).__name__}: {exc}"))
+                run_time = time.perf_counter() - t0
+                result = judge(traj, ref, reference, tolerances)
+                result.figures = scenario_figures(traj, scenario, sim_params)
+            except Exception as exc:  # an engine's own error types (pybullet.error, mujoco.FatalError) too
+                results.append(PairResult(sc_name, sim, reference, "failed", expected, metrics=dict(FAILED_METRICS),
+                                          diagnosis=f"{type(exc).__name__}: {' '.join(str(exc).split())}"))
                 continue
-            result = judge(traj, ref, reference, tolerances)
-            result.figures = scenario_figures(traj, scenario, sim_params)
-            result.run_time_s = time.perf_counter() - t0
+            result.run_time_s = run_time
             if result.verdict == "flagged":
-                result.diagnosis = diagnose(result, ref, tolerances, scenario=scenario, params=params,
-                                            sim_params=sim_params, simulator_options=simulator_options)
+                try:
+                    result.diagnosis = diagnose(result, ref, tolerances, scenario=scenario, params=params,
+                                                sim_params=sim_params, simulator_options=simulator_options)
+                except Exception as exc:  # the verdict stands; say why there is no diagnosis
+                    result.diagnosis = f"diagnosis failed: {type(exc).__name__}: {' '.join(str(exc).split())}"
             results.append(result)
     return Comparison(reference, params, simulator_params, results, refs, used, simulator_options)

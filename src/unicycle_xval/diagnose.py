@@ -35,6 +35,7 @@ _ENTRIES: dict[str, Callable[[DynamicsTerms], float]] = {
     "G[theta]": lambda t: t.G[0],
     "G[phi]": lambda t: t.G[1],
 }
+_PHI_ROW = ("M[phi,phi]", "C[phi]", "G[phi]")
 _UNITS = {"M": "kg m^2", "C": "N m", "G": "N m"}
 
 # Shapes a difference may follow, in (phi, phi_dot). The best one-coefficient fit is named.
@@ -72,8 +73,11 @@ def _sample(ref: Trajectory) -> np.ndarray:
     return np.arange(0, len(ref), step)
 
 
-def term_differences(sim: Plant, ref_plant: Plant, ref: Trajectory) -> list[str] | None:
-    """Sentences naming each M, C, G entry that differs along ``ref``; None if either side has no terms."""
+def term_differences(sim: Plant, ref_plant: Plant, ref: Trajectory, *, clamped: bool = False) -> list[str] | None:
+    """Sentences naming each M, C, G entry that differs along ``ref``; None if either side has no terms.
+
+    On the clamped rig (``clamped``) only the phi row acts, so only M[phi,phi], C[phi] and G[phi] are named.
+    """
     idx = _sample(ref)
     sim_terms = [sim.terms(ref.state[k]) for k in idx]
     ref_terms = [ref_plant.terms(ref.state[k]) for k in idx]
@@ -83,6 +87,8 @@ def term_differences(sim: Plant, ref_plant: Plant, ref: Trajectory) -> list[str]
     scale = {kind: max(1e-300, max(float(np.max(np.abs(getattr(t, kind)))) for t in ref_terms)) for kind in "MCG"}
     found = []
     for entry, get in _ENTRIES.items():
+        if clamped and entry not in _PHI_ROW:
+            continue
         kind = entry[0]
         diff = np.array([get(a) - get(b) for a, b in zip(sim_terms, ref_terms)])
         worst = int(np.argmax(np.abs(diff)))
@@ -97,8 +103,10 @@ def term_differences(sim: Plant, ref_plant: Plant, ref: Trajectory) -> list[str]
     return found
 
 
-def acceleration_differences(sim: Plant, ref_plant: Plant, ref: Trajectory, actuation: str) -> list[str] | None:
-    """Sentences naming the accelerations that differ along ``ref`` (for engines with no mass matrix)."""
+def acceleration_differences(sim: Plant, ref_plant: Plant, ref: Trajectory, actuation: str, *,
+                             clamped: bool = False) -> list[str] | None:
+    """Sentences naming the accelerations that differ along ``ref`` (for engines with no mass matrix); on the
+    clamped rig only phi_ddot."""
     idx = _sample(ref)
     a_sim = [sim.accelerations(ref.state[k], ref.tau[k], actuation=actuation) for k in idx]
     a_ref = [ref_plant.accelerations(ref.state[k], ref.tau[k], actuation=actuation) for k in idx]
@@ -108,6 +116,8 @@ def acceleration_differences(sim: Plant, ref_plant: Plant, ref: Trajectory, actu
     scale = max(1e-300, float(np.max(np.abs(a_ref))))
     found = []
     for j, name in enumerate(("theta_ddot", "phi_ddot")):
+        if clamped and name == "theta_ddot":
+            continue
         worst = int(np.argmax(np.abs(diff[:, j])))
         if abs(diff[worst, j]) > 1e-4 * scale:  # one small engine step is first-order accurate, not exact
             found.append(f"{name} differs by up to {abs(diff[worst, j]):.3g} rad/s^2 "
@@ -148,9 +158,9 @@ def diagnose(result: "PairResult", ref: Trajectory, tolerances: "Tolerances", *,
     options = simulator_options or {}
     with make_plant(result.simulator, sim_params, **options.get(result.simulator, {})) as sim, \
             make_plant(result.reference, params, **options.get(result.reference, {})) as ref_plant:
-        terms = term_differences(sim, ref_plant, ref)
+        terms = term_differences(sim, ref_plant, ref, clamped=scenario.clamped)
         if terms is None:
-            terms = acceleration_differences(sim, ref_plant, ref, scenario.actuation)
+            terms = acceleration_differences(sim, ref_plant, ref, scenario.actuation, clamped=scenario.clamped)
     slip, slip_limit, slip_at = _slip(result, tolerances)
     slips = slip is not None and slip_limit is not None and slip > slip_limit
     if terms:

@@ -39,6 +39,8 @@ def summary(comparison: Comparison) -> dict[str, Any]:
         "reference": comparison.reference,
         "params": comparison.params.as_dict(),
         "simulator_params": {k: v.as_dict() for k, v in comparison.simulator_params.items()},
+        "simulator_options": {k: {o: str(v) for o, v in opts.items()}
+                              for k, opts in comparison.simulator_options.items()},
         "versions": package_versions(),
         "all_as_expected": comparison.all_as_expected,
         "results": [r.to_json() for r in comparison.results],

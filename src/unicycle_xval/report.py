@@ -30,7 +30,7 @@ _COLOURS = {"agree": "#d9f2d9", "flagged": "#ffe0b3", "failed": "#f4b6b6"}
 
 
 def _cell(r: PairResult) -> str:
-    if not r.metrics:
+    if r.metrics.get("max_abs_phi_err_deg") is None:
         text = _MARK[r.verdict]
     else:
         text = f"{_MARK[r.verdict]} {r.metrics['max_abs_phi_err_deg']:.2g}°"
