@@ -62,7 +62,8 @@
   </joint>
   <!-- The frame (Table 1: mf, If about its centre of mass, which is rf above the axle): If = mf (2 rf)^2 / 12 is a
        slender rod from the axle to 2 rf, as in the MJCF. Only iyy enters planar motion; izz is the rod's
-       mf r^2 / 2 for a 2 cm radius. No collision shape: frame-ground collision is off (SPEC section 3). -->
+       mf r^2 / 2 for a 2 cm radius. No collision shape: frame-ground collision is off (the frame swings through
+       the ground, as in the paper). -->
   <link name="frame">
     <inertial>
       <origin xyz="0 0 0.3" rpy="0 0 0"/>

@@ -491,10 +491,10 @@ def test_bad_options_raise_value_error_naming_the_option(options, option):
 
 
 def test_a_control_interval_that_is_not_a_whole_number_of_steps_is_refused():
-    with pytest.raises(ValueError, match=r"timestep: the control interval 0\.001 s .* engine timestep 0\.0003 s"):
+    with pytest.raises(ValueError, match=r"timestep: 0\.0003 s does not divide the control interval 1/rate_hz = 0\.001 s"):
         PybulletPlant(DEFAULT, wheel_shape="sphere", timestep=3e-4)
     odd_rate = DEFAULT.replace(controller={"rate_hz": 3000.0})
-    with pytest.raises(ValueError, match=r"rate_hz = 3000\.0.*timestep 0\.0001 s"):
+    with pytest.raises(ValueError, match=r"timestep: 0\.0001 s does not divide.*rate_hz = 3000\.0"):
         PybulletPlant(odd_rate, wheel_shape="sphere")
     assert PybulletPlant(odd_rate, wheel_shape="sphere", timestep=1 / 6000).substeps == 2
 

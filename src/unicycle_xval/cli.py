@@ -1,6 +1,6 @@
 """``scripts/compare.py``: run scenarios x simulators against a reference and write the report.
 
-Exit codes (SPEC section 5): 0 when every verdict is as the tolerance file expects, 1 when an unexpected
+Exit codes: 0 when every verdict is as the tolerance file expects, 1 when an unexpected
 discrepancy or failure is found, 2 on bad input, with one line naming the offending thing.
 """
 

@@ -80,3 +80,14 @@ class Plant(ABC):
 
     def __exit__(self, *exc: object) -> None:
         self.close()
+
+
+def steps_per_interval(step: float, params: Params, *, option: str) -> int:
+    """Engine steps of ``step`` [s] per control interval; a ``ValueError`` naming ``option`` and the control rate
+    when ``step`` does not divide the interval into a whole number of steps (contract item 1)."""
+    dt = params.controller.dt
+    n = dt / step
+    if round(n) < 1 or abs(n - round(n)) > 1e-9 * n:
+        raise ValueError(f"{option}: {step!r} s does not divide the control interval 1/rate_hz = {dt!r} s "
+                         f"(controller.rate_hz = {params.controller.rate_hz!r}) into a whole number of steps")
+    return int(round(n))

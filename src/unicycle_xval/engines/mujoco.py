@@ -29,7 +29,7 @@ import numpy as np
 
 from ..dynamics import ACTUATIONS, Actuation
 from ..params import DEFAULT, Params
-from ..plant import DynamicsTerms, Observation, Plant
+from ..plant import DynamicsTerms, Observation, Plant, steps_per_interval
 
 #: the checked-in model folder, <repo>/models beside src/ (the package is installed editable from a clone)
 MODELS_DIR = Path(__file__).resolve().parents[3] / "models"
@@ -294,14 +294,7 @@ class MujocoPlant(Plant):
         if model_file is not None and not isinstance(model_file, (str, os.PathLike)):
             raise ValueError(f"model_file: must be a path or None, got {model_file!r}")
         _check_options(timestep=timestep, integrator=integrator, cone=cone, impratio=impratio)
-        dt = params.controller.dt
-        steps = dt / timestep
-        if round(steps) < 1 or abs(steps - round(steps)) > 1e-9 * steps:
-            raise ValueError(
-                f"timestep: {timestep!r} s does not divide the control interval 1/rate_hz = {dt!r} s "
-                f"(controller.rate_hz = {params.controller.rate_hz!r}) into a whole number of steps"
-            )
-        self.substeps = int(round(steps))
+        self.substeps = steps_per_interval(timestep, params, option="timestep")
         self.contact = contact
         self.name = "mujoco-contact" if contact else "mujoco"
         self.diagnostic_names = (("slip_m", "penetration_m", "traction_ratio") if contact

@@ -70,7 +70,7 @@ pybullet = _import_pybullet()
 
 from ..dynamics import ACTUATIONS, Actuation
 from ..params import Params, PlantParams
-from ..plant import DynamicsTerms, Observation, Plant
+from ..plant import DynamicsTerms, Observation, Plant, steps_per_interval
 
 WheelShape = Literal["sphere", "cylinder"]
 WHEEL_SHAPES: tuple[str, ...] = ("sphere", "cylinder")
@@ -199,7 +199,8 @@ def urdf_text(
   </joint>
   <!-- The frame (Table 1: mf, If about its centre of mass, which is rf above the axle): If = mf (2 rf)^2 / 12 is a
        slender rod from the axle to 2 rf, as in the MJCF. Only iyy enters planar motion; izz is the rod's
-       mf r^2 / 2 for a 2 cm radius. No collision shape: frame-ground collision is off (SPEC section 3). -->
+       mf r^2 / 2 for a 2 cm radius. No collision shape: frame-ground collision is off (the frame swings through
+       the ground, as in the paper). -->
   <link name="frame">
     <inertial>
       <origin xyz="0 0 {_f(p.rf)}" rpy="0 0 0"/>
@@ -452,16 +453,10 @@ class PybulletPlant(Plant):
             raise ValueError(f"wheel_width: must be a positive number of metres, got {wheel_width!r}")
         if urdf_file is not None and not isinstance(urdf_file, (str, os.PathLike)):
             raise ValueError(f"urdf_file: must be a path or None, got {urdf_file!r}")
-        h = params.controller.dt
-        ratio = h / timestep
-        if abs(ratio - round(ratio)) > 1e-9 * ratio or round(ratio) < 1:
-            raise ValueError(
-                f"timestep: the control interval {h!r} s (controller.rate_hz = {params.controller.rate_hz!r}) "
-                f"is not a whole multiple of the engine timestep {timestep!r} s"
-            )
+        substeps = steps_per_interval(timestep, params, option="timestep")
         self.wheel_shape = wheel_shape
         self.timestep = float(timestep)
-        self.substeps = int(round(ratio))
+        self.substeps = substeps
         self.solver_iterations = solver_iterations
         self.contact_friction = float(contact_friction)
         self.implicit_cylinder = implicit_cylinder
@@ -514,7 +509,7 @@ class PybulletPlant(Plant):
             pb.changeDynamics(self.body, link, linearDamping=0.0, angularDamping=0.0, jointDamping=0.0,
                               maxJointVelocity=MAX_JOINT_VELOCITY,
                               activationState=pb.ACTIVATION_STATE_DISABLE_SLEEPING, physicsClientId=cid)
-        # Coulomb contact friction high enough that the wheel never slides (SPEC 1: rolling without slip);
+        # Coulomb contact friction high enough that the wheel never slides (the model rolls without slip);
         # Bullet combines the two surfaces' coefficients as a product.
         pb.changeDynamics(self.body, self.links["wheel"], lateralFriction=self.contact_friction,
                           rollingFriction=0.0, spinningFriction=0.0, restitution=0.0, physicsClientId=cid)

@@ -29,7 +29,7 @@ import pymunk
 
 from ..dynamics import Actuation, AnalyticModel
 from ..params import Params
-from ..plant import Observation, Plant
+from ..plant import Observation, Plant, steps_per_interval
 
 #: half the length of the static ground segment [m]; the loop stops a run long before |x| gets there
 GROUND_HALF_LENGTH_M = 1000.0
@@ -103,15 +103,8 @@ class PymunkPlant(Plant):
         if math.exp(-1.0 / self.hinge_drift_time) == 0.0:
             raise ValueError(f"hinge_drift_time: {hinge_drift_time!r} s is too short for Pymunk's error_bias "
                              "(exp(-1/hinge_drift_time) underflows); use at least 1.4e-3 s")
-        dt = params.controller.dt
-        n = dt / self.substep
-        if round(n) < 1 or abs(n - round(n)) > 1e-9 * n:
-            raise ValueError(
-                f"substep: {self.substep!r} s does not divide the control interval 1/controller.rate_hz = "
-                f"1/({params.controller.rate_hz!r} Hz) = {dt!r} s a whole number of times"
-            )
-        self.substeps = int(round(n))
-        self._h = dt / self.substeps  # [s]
+        self.substeps = steps_per_interval(self.substep, params, option="substep")
+        self._h = params.controller.dt / self.substeps  # [s]
         self._motor = False
         self._clamped = False
         self.space: pymunk.Space
