@@ -5,11 +5,14 @@ Writes DIR/convergence.png and DIR/convergence.json, and prints the measured ord
 """
 
 import argparse
+import dataclasses
 import json
+import math
 import sys
 from pathlib import Path
 
 try:
+    from unicycle_xval import atomic
     from unicycle_xval.convergence import STUDIES, plot, study
     from unicycle_xval.params import ParameterError, load_params
     from unicycle_xval.scenarios import SCENARIOS
@@ -27,7 +30,10 @@ def main() -> int:
     args = p.parse_args()
     try:
         params = load_params(args.params)
-    except ParameterError as exc:
+        if not (math.isfinite(args.duration) and args.duration > 0):
+            raise ParameterError(f"--duration: must be a finite number of seconds > 0, got {args.duration!r}")
+        dataclasses.replace(SCENARIOS[args.scenario], duration_s=args.duration).samples(params.controller.rate_hz)
+    except (ParameterError, ValueError) as exc:
         print(f"convergence.py: error: {exc}", file=sys.stderr)
         return 2
     curves = []
@@ -41,11 +47,11 @@ def main() -> int:
              "why": c.study.why,
              "measured_order": c.measured_order, "pairwise_orders": c.orders,
              "points": [vars(pt) for pt in c.points]} for c in curves]
-    (out / "convergence.json").write_text(json.dumps(data, indent=2) + "\n")
+    atomic.write_text(out / "convergence.json", json.dumps(data, indent=2) + "\n")
     print(f"{'simulator':10s} {'expect':>6s} {'measured':>8s}  step [ms] -> max |dphi| [deg] (run time [s])")
     for c in curves:
         m = "—" if c.measured_order is None else f"{c.measured_order:.2f}"
-        pts = ", ".join(f"{pt.step_s * 1e3:g}: {pt.max_abs_phi_err_rad * 57.29578:.2e} ({pt.run_time_s:.2f})"
+        pts = ", ".join(f"{pt.step_s * 1e3:g}: {math.degrees(pt.max_abs_phi_err_rad):.2e} ({pt.run_time_s:.2f})"
                         for pt in c.points)
         print(f"{c.study.simulator:10s} {c.study.order:6d} {m:>8s}  {pts}")
     print(f"wrote {out / 'convergence.png'}", file=sys.stderr)

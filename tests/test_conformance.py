@@ -43,7 +43,7 @@ def test_agrees(simulator, scenario):
 @pytest.mark.parametrize("scenario", list(SCENARIOS))
 def test_against_the_published_model(scenario):
     """With ``paper`` as the reference, the consistent simulators are flagged wherever sin^2(phi) matters."""
-    for simulator in ("lagrange", "mujoco"):
+    for simulator in ("lagrange", "mujoco", "mujoco-contact", "pybullet", "pymunk"):
         check_conformance(simulator, scenario, reference="paper")
 
 

@@ -29,29 +29,33 @@ ROUND_OFF_RAD = 1e-13
 
 @dataclass(frozen=True)
 class Study:
-    """How to refine one simulator: the option that sets its step, the steps [s], the theoretical order."""
+    """How to refine one simulator: the option that sets its step, the steps (as divisions of the control
+    interval, so that every step divides it at any control rate), and the order the error should fall at."""
 
     simulator: str
     option: str  # keyword of the plant that sets the step; "substeps" takes a count per control interval
-    steps_s: tuple[float, ...]
+    divisions: tuple[int, ...]  # steps = control interval / each
     order: int  # the order the error should fall at, for this simulator as it is set up
     integrator: str
     why: str = ""  # when the order is not the integrator's own
 
-    def options(self, step: float, params: Params) -> dict[str, Any]:
+    def steps_s(self, params: Params) -> tuple[float, ...]:
+        return tuple(params.controller.dt / n for n in self.divisions)
+
+    def options(self, division: int, params: Params) -> dict[str, Any]:
         if self.option == "substeps":
-            return {"substeps": int(round(params.controller.dt / step))}
-        return {self.option: step}
+            return {"substeps": division}
+        return {self.option: params.controller.dt / division}
 
 
 STUDIES: dict[str, Study] = {s.simulator: s for s in (
-    Study("lagrange", "substeps", (1e-3, 5e-4, 2.5e-4, 1.25e-4), 4, "classic RK4"),
-    Study("mujoco", "timestep", (1e-3, 5e-4, 2.5e-4, 1.25e-4), 2, "MuJoCo RK4 + soft rolling constraint",
+    Study("lagrange", "substeps", (1, 2, 4, 8), 4, "classic RK4"),
+    Study("mujoco", "timestep", (1, 2, 4, 8), 2, "MuJoCo RK4 + soft rolling constraint",
           "RK4 is fourth order, but the error is the soft constraint's: it grows as the square of the constraint "
           "time constant, which is 2 x timestep (MuJoCo's tightest), so it falls as timestep^2; at a fixed time "
           "constant the error does not change with the step (tests/test_convergence.py)"),
-    Study("pybullet", "timestep", (5e-4, 2.5e-4, 1.25e-4, 6.25e-5), 1, "Bullet semi-implicit Euler"),
-    Study("pymunk", "substep", (5e-4, 2.5e-4, 1.25e-4, 6.25e-5), 1, "Chipmunk semi-implicit Euler"),
+    Study("pybullet", "timestep", (2, 4, 8, 16), 1, "Bullet semi-implicit Euler"),
+    Study("pymunk", "substep", (2, 4, 8, 16), 1, "Chipmunk semi-implicit Euler"),
 )}
 
 
@@ -90,20 +94,21 @@ class Curve:
 
 
 def study(simulator: str, *, scenario: str = "fig8-closed-loop-motor", duration_s: float = 1.5,
-          params: Params, steps_s: Sequence[float] | None = None) -> Curve:
+          params: Params, divisions: Sequence[int] | None = None) -> Curve:
     """Run ``simulator`` at each step on ``scenario`` (shortened to ``duration_s``) and measure its error."""
     spec = STUDIES[simulator]
-    if steps_s is not None:
-        spec = dataclasses.replace(spec, steps_s=tuple(steps_s))
+    if divisions is not None:
+        spec = dataclasses.replace(spec, divisions=tuple(divisions))
     sc = dataclasses.replace(SCENARIOS[scenario], duration_s=duration_s)
     with make_plant("lagrange", params, substeps=64) as ref_plant:
         ref = simulate(ref_plant, sc, params)
-    with make_plant(simulator, params, **spec.options(spec.steps_s[0], params)) as plant:
-        simulate(plant, dataclasses.replace(sc, duration_s=0.01), params)  # warm up: first import and compile
+    warm_up = dataclasses.replace(sc, duration_s=params.controller.dt * 10)
+    with make_plant(simulator, params, **spec.options(spec.divisions[0], params)) as plant:
+        simulate(plant, warm_up, params)  # first import and compile, outside the timing
     points = []
-    for step in spec.steps_s:
+    for division, step in zip(spec.divisions, spec.steps_s(params)):
         t0 = time.perf_counter()
-        with make_plant(simulator, params, **spec.options(step, params)) as plant:
+        with make_plant(simulator, params, **spec.options(division, params)) as plant:
             traj = simulate(plant, sc, params)
         elapsed = time.perf_counter() - t0
         points.append(Point(step, float(np.max(np.abs(traj.phi - ref.phi))), elapsed))
