@@ -104,7 +104,7 @@ CASES = [
      {"p.toml": ""}, "--simulator-params: 'mujoco' is not among the simulators being run"),
     ("simulator-params-bad-file", ["--simulator", "paper", "--simulator-params", "paper={tmp}/p.toml"],
      {"p.toml": _toml("plant", "mf = -1")}, "p.toml: plant.mf: must be > 0"),
-    ("missing-tolerances", ["--tolerances", "{tmp}/t.toml"], {}, "t.toml: cannot read tolerance file"),
+    ("missing-tolerances", ["--tolerances", "{tmp}/t.toml"], {}, "t.toml: tolerance file not found"),
     ("malformed-tolerances", ["--tolerances", "{tmp}/t.toml"], {"t.toml": "[simulator"},
      "t.toml: malformed TOML"),
     ("negative-tolerance", ["--tolerances", "{tmp}/t.toml"],

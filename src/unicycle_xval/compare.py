@@ -16,7 +16,7 @@ from typing import Any, Callable, Iterable, Mapping, Sequence
 import numpy as np
 
 from .loop import simulate
-from .params import Params
+from .params import Params, read_toml
 from .scenarios import SCENARIOS, Scenario
 from .simulators import SIMULATORS, make_plant
 from .trajectory import Trajectory
@@ -96,18 +96,10 @@ def _names(entry: str, key: str, value: Any, valid: Iterable[str]) -> frozenset[
 def load_tolerances(path: str | Path | None = None) -> Tolerances:
     """Read the tolerance file (default: the packaged ``tolerances.toml``) and check every entry."""
     if path is None:
-        text = resources.files(__package__).joinpath("tolerances.toml").read_text(encoding="utf-8")
+        data = tomllib.loads(resources.files(__package__).joinpath("tolerances.toml").read_text(encoding="utf-8"))
         source = "tolerances.toml"
     else:
-        source = str(path)
-        try:
-            text = Path(path).read_text(encoding="utf-8")
-        except (OSError, UnicodeDecodeError) as exc:
-            raise ToleranceError(f"{source}: cannot read tolerance file ({exc.__class__.__name__})") from None
-    try:
-        data = tomllib.loads(text)
-    except tomllib.TOMLDecodeError as exc:
-        raise ToleranceError(f"{source}: malformed TOML ({exc})") from None
+        data, source = read_toml(path, what="tolerance file", error=ToleranceError), str(path)
     unknown = set(data) - {"simulator", "known"}
     if unknown:
         raise ToleranceError(f"{source}: unknown table {sorted(unknown)[0]!r} (expected simulator, known)")

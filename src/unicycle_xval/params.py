@@ -167,21 +167,27 @@ def from_mapping(data: Mapping[str, Any]) -> Params:
     return Params(plant=PlantParams(**merged["plant"]), controller=ControllerParams(**merged["controller"]))
 
 
-def load_params(path: str | Path | None) -> Params:
-    """Read a TOML parameter file over the defaults; ``None`` gives the defaults."""
-    if path is None:
-        return DEFAULT
+def read_toml(path: str | Path, *, what: str, error: type[ValueError]) -> dict[str, Any]:
+    """The tables of the TOML file ``path``; ``error`` (naming the file and ``what`` it is) when it is missing,
+    unreadable or malformed."""
     path = Path(path)
     try:
         text = path.read_text(encoding="utf-8")
     except FileNotFoundError:
-        raise ParameterError(f"{path}: parameter file not found") from None
+        raise error(f"{path}: {what} not found") from None
     except (OSError, UnicodeDecodeError) as exc:
-        raise ParameterError(f"{path}: cannot read parameter file ({exc.__class__.__name__}: {exc})") from None
+        raise error(f"{path}: cannot read {what} ({exc.__class__.__name__}: {exc})") from None
     try:
-        data = tomllib.loads(text)
+        return tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
-        raise ParameterError(f"{path}: malformed TOML ({exc})") from None
+        raise error(f"{path}: malformed TOML ({exc})") from None
+
+
+def load_params(path: str | Path | None) -> Params:
+    """Read a TOML parameter file over the defaults; ``None`` gives the defaults."""
+    if path is None:
+        return DEFAULT
+    data = read_toml(path, what="parameter file", error=ParameterError)
     try:
         return from_mapping(data)
     except ParameterError as exc:
