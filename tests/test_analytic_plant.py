@@ -66,3 +66,11 @@ def test_the_sub_step_follows_the_plants_time_scale():
     for plant, bound in ((AnalyticPlant(fast, kind="paper"), 1e-8), (AnalyticPlant(fast, kind="paper", substeps=2), None)):
         err = np.max(np.abs(simulate(plant, sc, fast).state[:, :2] - tight.state[:, :2]))
         assert err < 1e-8 if bound else err > 1e-7
+
+
+def test_a_plant_too_fast_for_the_reference_is_refused_up_front():
+    from unicycle_xval.engines.analytic import MAX_SUBSTEPS
+
+    whip = DEFAULT.replace(plant={"If": 1e-3, "mf": 150.0, "rf": 1.5, "g": 20.0})
+    with pytest.raises(ValueError, match=rf"fastest time scale, .* more than the {MAX_SUBSTEPS}"):
+        AnalyticPlant(whip, kind="paper")

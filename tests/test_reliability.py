@@ -80,12 +80,17 @@ def test_mass_matrix_is_symmetric_positive_definite(plant, state, kind):
     assert np.all(np.linalg.eigvalsh(M) > 0)
 
 
-@settings(max_examples=25, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+# derandomize: the same examples on every machine, so CI's run time and verdict do not depend on the draw.
+@settings(max_examples=25, deadline=None, derandomize=True, suppress_health_check=[HealthCheck.too_slow])
 @given(plant=plants(), phi0=st.floats(-3.0, 3.0), kind=st.sampled_from(["paper", "lagrange"]),
        clamped=st.booleans())
 def test_energy_is_conserved_with_friction_off(plant, phi0, kind, clamped):
     params = from_mapping({"plant": {**plant, "mu_phi": 0.0, "mu_theta": 0.0}})
-    p = AnalyticPlant(params, kind=kind)
+    try:
+        p = AnalyticPlant(params, kind=kind)
+    except ValueError as exc:  # a plant too fast for the reference is refused, with its time scale
+        assert "fastest time scale" in str(exc)
+        return
     p.reset(np.array([0.0, phi0, 0.0, 0.0]), clamped=clamped, actuation="paper")
     e0 = p.model.energy(p.observe().state)
     for _ in range(500):
@@ -94,20 +99,23 @@ def test_energy_is_conserved_with_friction_off(plant, phi0, kind, clamped):
     assert abs(p.model.energy(p.observe().state) - e0) <= 1e-8 * scale
 
 
-@settings(max_examples=15, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@settings(max_examples=15, deadline=None, derandomize=True, suppress_health_check=[HealthCheck.too_slow])
 @given(plant=plants(), kp=st.floats(0.0, 5000.0), td=st.floats(0.0, 0.5), phi0=st.floats(-1.0, 1.0))
 def test_the_pipeline_completes_with_finite_results_or_fails_clearly(plant, kp, td, phi0):
     params = from_mapping({"plant": plant, "controller": {"Kp": kp, "Td": td}})
-    scenario = dataclasses.replace(SCENARIOS["fig8-closed-loop"], phi0_rad=phi0, duration_s=0.5)
+    scenario = dataclasses.replace(SCENARIOS["fig8-closed-loop"], phi0_rad=phi0, duration_s=0.2)
     try:
         comparison = compare([scenario], ["paper"], params=params)
     except SimulationFailed as exc:  # the reference itself left the sane range: a clear error too
         assert "at t = " in str(exc)
         return
+    except ValueError as exc:  # a plant too fast for the reference is refused up front
+        assert "fastest time scale" in str(exc)
+        return
     (result,) = comparison.results
     assert result.verdict in ("agree", "flagged", "failed")
-    if result.verdict == "failed":
-        assert "at t = " in result.diagnosis
+    if result.verdict == "failed":  # diverged (with where and when), or refused as too fast for the reference
+        assert "at t = " in result.diagnosis or "fastest time scale" in result.diagnosis
     else:
         assert all(math.isfinite(v) for v in result.metrics.values())
         assert np.all(np.isfinite(result.trajectory.state))

@@ -20,8 +20,14 @@ from ..plant import DynamicsTerms, Observation, Plant
 OMEGA_H = 0.1
 
 
+#: Beyond this many sub-steps per control interval (5 us at 1 kHz; Table 1 needs 2) a plant is outside what the
+#: reference integrates in reasonable time: its parameters are refused rather than run for hours.
+MAX_SUBSTEPS = 200
+
+
 def auto_substeps(params: Params, kind: ModelKind) -> int:
-    """Sub-steps per control interval so that h * omega_max <= OMEGA_H (at least 2).
+    """Sub-steps per control interval so that h * omega_max <= OMEGA_H (at least 2, at most MAX_SUBSTEPS:
+    ValueError beyond, naming the time scale).
 
     omega_max bounds the plant's fastest rate over all pitches, with J the smallest eigenvalue of M(phi) at
     phi = 0 and 90 deg (where the paper model's M22 is smallest): the gravity rate sqrt(mf rf g / J), the
@@ -33,7 +39,13 @@ def auto_substeps(params: Params, kind: ModelKind) -> int:
     p = params.plant
     omega = max(np.sqrt(p.mf * p.rf * p.g / j), (p.mu_phi + p.mu_theta) / j,
                 p.mf * p.rf**2 / j * np.sqrt(4 * p.mf * p.g * p.rf / j))
-    return max(2, int(np.ceil(params.controller.dt * omega / OMEGA_H)))
+    n = max(2, int(np.ceil(params.controller.dt * omega / OMEGA_H)))
+    if n > MAX_SUBSTEPS:
+        raise ValueError(
+            f"plant: its fastest time scale, {1 / omega:.2g} s (from If, mf, rf, g), would need {n} RK4 sub-steps "
+            f"per control interval, more than the {MAX_SUBSTEPS} the analytic reference allows"
+        )
+    return n
 
 
 class AnalyticPlant(Plant):
