@@ -8,7 +8,8 @@
    own run times (target <= 1.3x).
 4. Sweep throughput, serial against a process pool on every core (target: parallel efficiency >= 80 %).
 
-Each figure is the median of ``--repeats`` runs, A and B interleaved so that machine noise hits both alike.
+Figures 1 and 2 are medians of ``--repeats`` runs, A and B interleaved so that machine noise hits both alike;
+figure 3 is the median of ``--repeats // 2`` whole runs; figure 4 times one parallel and one serial sweep.
 Prints a table and writes ``--out`` (JSON).
 """
 

@@ -74,3 +74,11 @@ def test_a_plant_too_fast_for_the_reference_is_refused_up_front():
     whip = DEFAULT.replace(plant={"If": 1e-3, "mf": 150.0, "rf": 1.5, "g": 20.0})
     with pytest.raises(ValueError, match=rf"fastest time scale, .* more than the {MAX_SUBSTEPS}"):
         AnalyticPlant(whip, kind="paper")
+
+
+@pytest.mark.parametrize("simulator", ["lagrange", "mujoco", "pybullet", "pymunk"])
+def test_an_unknown_option_is_a_value_error_naming_it(simulator):
+    from unicycle_xval.simulators import make_plant
+
+    with pytest.raises(ValueError, match="bogus: unknown option"):
+        make_plant(simulator, DEFAULT, bogus=1)

@@ -1,7 +1,7 @@
 """``scripts/compare.py``: run scenarios x simulators against a reference and write the report.
 
 Exit codes: 0 when every verdict is as the tolerance file expects, 1 when an unexpected
-discrepancy or failure is found, 2 on bad input, with one line naming the offending thing.
+discrepancy or failure is found, 2 on bad input, with one line naming the offending thing; 130 when interrupted.
 """
 
 from __future__ import annotations

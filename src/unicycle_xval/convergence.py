@@ -2,8 +2,9 @@
 
 For each simulator the step is halved a few times on one scenario; the error is the largest |phi - phi_ref|
 against the ``lagrange`` model integrated far more finely than any engine (RK4 with 64 sub-steps per interval).
-The measured order is the log-log slope between successive steps, reported beside the integrator's theoretical
-order, with the run time of each setting: the speed-accuracy curve of every engine.
+The measured order is the least-squares log-log slope over the steps above round-off (the slopes between
+successive steps are reported too), beside the order expected, with the run time of each setting: the
+speed-accuracy curve of every engine.
 """
 
 from __future__ import annotations

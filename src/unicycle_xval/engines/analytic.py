@@ -58,8 +58,12 @@ class AnalyticPlant(Plant):
 
     diagnostic_names = ()
 
-    def __init__(self, params: Params, *, kind: ModelKind = "lagrange", substeps: int | None = None) -> None:
+    def __init__(self, params: Params, *, kind: ModelKind = "lagrange", substeps: int | None = None,
+                 **unknown: object) -> None:
         super().__init__(params)
+        if unknown:
+            raise ValueError(f"{', '.join(sorted(unknown))}: unknown option for the analytic plant "
+                             "(expected: kind, substeps)")
         if substeps is None:
             substeps = auto_substeps(params, kind)
         if isinstance(substeps, bool) or not isinstance(substeps, int) or substeps < 1:

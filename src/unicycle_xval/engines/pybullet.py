@@ -434,9 +434,13 @@ class PybulletPlant(Plant):
     def __init__(
         self, params: Params, *, wheel_shape: WheelShape = "sphere", timestep: float = 1e-4,
         solver_iterations: int = 50, contact_friction: float = 1.0, implicit_cylinder: bool = False,
-        wheel_width: float = WHEEL_WIDTH, urdf_file: str | os.PathLike | None = None,
+        wheel_width: float = WHEEL_WIDTH, urdf_file: str | os.PathLike | None = None, **unknown: object,
     ) -> None:
         super().__init__(params)
+        if unknown:
+            raise ValueError(f"{', '.join(sorted(unknown))}: unknown option for the PyBullet plant (expected: "
+                             "wheel_shape, timestep, solver_iterations, contact_friction, implicit_cylinder, "
+                             "wheel_width, urdf_file)")
         if wheel_shape not in WHEEL_SHAPES:
             raise ValueError(f"wheel_shape: unknown {wheel_shape!r} (expected one of: {', '.join(WHEEL_SHAPES)})")
         if not _positive_number(timestep):
