@@ -98,3 +98,22 @@ def test_the_report_folder_gets_the_ordinary_permissions(small_comparison, tmp_p
     write_outputs(small_comparison, tmp_path / "rep")
     assert (tmp_path / "rep").stat().st_mode & 0o777 == 0o777 & ~umask()
     assert (tmp_path / "rep" / "summary.json").stat().st_mode & 0o777 == 0o666 & ~umask()
+
+
+def test_what_a_killed_run_left_is_tidied_on_the_next(small_comparison, tmp_path):
+    out = tmp_path / "rep"
+    write_outputs(small_comparison, out)
+    before = _snapshot(out)
+    # killed between the swap's two renames: the previous report sits in the hidden .old folder, out is gone
+    old = tmp_path / ".rep.old-x"
+    old.mkdir()
+    os.replace(out, old / "rep")
+    # and a work folder from a run killed an hour ago
+    stale = tmp_path / ".rep.partial-y"
+    stale.mkdir()
+    (stale / "summary.json").write_text("{}")
+    os.utime(stale, (time.time() - 7200, time.time() - 7200))
+    from unicycle_xval.outputs import _recover
+
+    _recover(out)
+    assert _snapshot(out) == before and sorted(os.listdir(tmp_path)) == ["rep"]

@@ -1,7 +1,8 @@
 """Write a comparison to its output folder: trajectories, ``summary.json`` and the report.
 
 Everything is written into a temporary folder beside the target and moved into place only when complete, so an
-interrupted run leaves the previous report as it was and no partial files.
+interrupted run leaves the previous report as it was and no partial files. What a run killed without warning
+(SIGKILL) leaves in the hidden work folders beside the report is put back or removed by the next run.
 """
 
 from __future__ import annotations
@@ -10,6 +11,7 @@ import json
 import os
 import shutil
 import tempfile
+import time
 from importlib import metadata
 from pathlib import Path
 from typing import Any
@@ -73,6 +75,27 @@ def _is_report(folder: Path) -> bool:
     return isinstance(data, dict) and {"reference", "results", "versions"} <= data.keys()
 
 
+#: A hidden work folder beside the report older than this [s] was left by a killed run (SIGKILL, power loss).
+STALE_S = 3600.0
+
+
+def _recover(out: Path) -> None:
+    """Tidy what a run killed without warning left beside ``out``: put back a previous report caught between the
+    two renames of the swap, and remove work folders older than :data:`STALE_S`."""
+    parent = out.parent if str(out.parent) else Path(".")
+    if not parent.is_dir():
+        return
+    now = time.time()
+    for old in sorted(parent.glob(f".{out.name}.old-*")):
+        if not out.exists() and (old / out.name).is_dir():
+            os.replace(old / out.name, out)
+        if now - old.stat().st_mtime > STALE_S or not any(old.iterdir()):
+            shutil.rmtree(old, ignore_errors=True)
+    for partial in parent.glob(f".{out.name}.partial-*"):
+        if now - partial.stat().st_mtime > STALE_S:
+            shutil.rmtree(partial, ignore_errors=True)
+
+
 def write_outputs(comparison: Comparison, out: Path, *, report: bool = True) -> None:
     """Write everything for ``comparison`` to ``out``, replacing a previous report only once all is written.
 
@@ -80,6 +103,7 @@ def write_outputs(comparison: Comparison, out: Path, *, report: bool = True) -> 
     mistyped ``--out`` never deletes a user's files.
     """
     out = Path(out)
+    _recover(out)
     if out.exists() and not out.is_dir():
         raise OutputError(f"--out {out}: is a file, not a folder")
     if out.is_dir() and not _is_report(out):
