@@ -184,3 +184,9 @@ def test_on_the_clamped_rig_only_the_phi_row_is_named():
     assert result.verdict == "flagged"
     assert "M[phi,phi] differs" in result.diagnosis and "G[phi] differs" in result.diagnosis
     assert "M[theta" not in result.diagnosis and "C[theta]" not in result.diagnosis
+
+
+def test_engine_diagnostics_reach_the_metrics():
+    mujoco, contact = compare(["small-angle-5deg"], ["mujoco", "mujoco-contact"], params=DEFAULT).results
+    assert 0 < mujoco.metrics["max_abs_constraint_residual_m"] < 1e-8  # the rolling constraint holds to 10 nm
+    assert 0 < contact.metrics["max_abs_penetration_m"] < 1e-5 and "max_abs_slip_m" in contact.metrics

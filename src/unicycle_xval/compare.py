@@ -157,8 +157,9 @@ def error_metrics(traj: Trajectory, ref: Trajectory) -> dict[str, float]:
         "max_abs_u_err_V": float(np.max(np.abs(d_u))),
     }
     m["max_abs_phi_err_deg"] = math.degrees(m["max_abs_phi_err_rad"])
-    if "slip_m" in traj.diagnostics:
-        m["max_abs_slip_m"] = float(np.max(np.abs(traj.diagnostics["slip_m"])))
+    # the engine's own diagnostics (slip, penetration, constraint residual, ...): their largest size over the run
+    for name, values in traj.diagnostics.items():
+        m[f"max_abs_{name}"] = float(np.max(np.abs(values)))
     return m
 
 

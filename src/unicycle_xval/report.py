@@ -185,6 +185,14 @@ def write_report(comparison: Comparison, root: Path) -> None:
             data = base64.b64encode(p.read_bytes()).decode()
             body.append(f'<img alt="{p.stem}" src="data:image/png;base64,{data}">')
         body.append(_html_table(head, rows, [_COLOURS[r.verdict] for r in results]))
+        engine = [(r.simulator, ", ".join(f"{name} <= {r.metrics[f'max_abs_{name}']:.2g}"
+                                          for name in r.trajectory.diagnostics))
+                  for r in results if r.trajectory is not None and r.trajectory.diagnostics]
+        if engine:
+            md += ["", "Engine diagnostics (largest size over the run, SI units):", ""]
+            md += [f"- **{sim}**: {text}" for sim, text in engine]
+            body.append("<p>Engine diagnostics (largest size over the run, SI units):</p><ul>" + "".join(
+                f"<li><b>{html.escape(sim)}</b>: {html.escape(text)}</li>" for sim, text in engine) + "</ul>")
         notes = [r for r in results if r.diagnosis]
         if notes:
             md += ["", "Diagnoses:", ""] + [f"- **{r.simulator}** ({r.verdict}): {r.diagnosis}" for r in notes]
