@@ -52,6 +52,10 @@ def test_metrics_and_first_exceedance_on_known_signals():
     ('[[known]]\nsimulators = ["paper"]\nreferences = "*"\nscenarios = ["fig99"]\nexplanation = "e"\n',
      "known[0].scenarios: unknown name 'fig99'"),
     ('[limits]\n', "unknown table 'limits'"),
+    ('[simulator.pybullet]\nreason = "r"\n[simulator.pybullet.scenarios]\nfig99 = { max_abs_phi_err_deg = 1 }\n',
+     "simulator.pybullet.scenarios.fig99: unknown scenario"),
+    ('[simulator.pybullet]\nreason = "r"\n[simulator.pybullet.scenarios]\nfig7-open-loop = { phi = 1 }\n',
+     "simulator.pybullet.scenarios.fig7-open-loop.phi: unknown key"),
     ('[simulator\n', "malformed TOML"),
 ])
 def test_bad_tolerance_files_are_rejected(tmp_path, text, message):
@@ -190,3 +194,20 @@ def test_engine_diagnostics_reach_the_metrics():
     mujoco, contact = compare(["small-angle-5deg"], ["mujoco", "mujoco-contact"], params=DEFAULT).results
     assert 0 < mujoco.metrics["max_abs_constraint_residual_m"] < 1e-8  # the rolling constraint holds to 10 nm
     assert 0 < contact.metrics["max_abs_penetration_m"] < 1e-5 and "max_abs_slip_m" in contact.metrics
+
+
+def test_a_twenty_percent_heavier_wheel_is_caught_even_in_a_first_order_engine():
+    """Per-scenario bars: on small-angle-5deg PyBullet is held to 5e-3 deg (measured 9e-4), not fig7's 0.05 deg,
+    so a wheel 20 % heavier (0.046 deg) is flagged and the differing term named."""
+    heavy_wheel = DEFAULT.replace(plant={"mw": 1.2 * DEFAULT.plant.mw, "Iw": 1.2 * DEFAULT.plant.Iw})
+    (result,) = compare(["small-angle-5deg"], ["pybullet"], params=DEFAULT,
+                        simulator_params={"pybullet": heavy_wheel}).results
+    assert result.verdict == "flagged" and result.metrics["max_abs_phi_err_deg"] < 0.05
+    assert "M[theta,theta] differs" in result.diagnosis and "M[phi,phi]" not in result.diagnosis
+
+
+def test_per_scenario_bars_tighten_only_their_scenario():
+    tol = load_tolerances()
+    assert tol.for_pair("pybullet", "lagrange", "small-angle-5deg").limits["max_abs_phi_err_deg"] == 5e-3
+    assert tol.for_pair("pybullet", "lagrange", "fig7-open-loop").limits["max_abs_phi_err_deg"] == 5e-2
+    assert tol.for_pair("pybullet", "paper", "small-angle-5deg").limits["max_abs_phi_err_deg"] == 1e-2  # looser side

@@ -36,8 +36,13 @@ class ToleranceError(ValueError):
 @dataclass(frozen=True)
 class Tolerance:
     simulator: str
-    limits: Mapping[str, float]  # TOLERANCE_KEYS -> bound
+    limits: Mapping[str, float]  # TOLERANCE_KEYS -> bound, for every scenario ...
     reason: str
+    by_scenario: Mapping[str, Mapping[str, float]] = field(default_factory=dict)  # ... unless tightened here
+
+    def limits_for(self, scenario: str | None) -> dict[str, float]:
+        """The bounds on ``scenario``: the simulator's own, with that scenario's overrides."""
+        return {**self.limits, **self.by_scenario.get(scenario or "", {})}
 
 
 @dataclass(frozen=True)
@@ -63,7 +68,7 @@ class Tolerances:
         except KeyError:
             raise ToleranceError(f"{self.source}: no tolerance for simulator {simulator!r}") from None
 
-    def for_pair(self, simulator: str, reference: str) -> Tolerance:
+    def for_pair(self, simulator: str, reference: str, scenario: str | None = None) -> Tolerance:
         """The bounds a simulator is held to against ``reference``: the looser of the two simulators' own.
 
         A reference is trusted only as far as its own tolerance, so ``mujoco`` against ``paper`` is held to the
@@ -71,8 +76,9 @@ class Tolerances:
         Slip is the simulator's own diagnostic and keeps its own bound.
         """
         sim, ref = self.for_simulator(simulator), self.for_simulator(reference)
-        limits = {k: v if k == "max_abs_slip_m" else max(v, ref.limits.get(k, v)) for k, v in sim.limits.items()}
-        return sim if limits == dict(sim.limits) else Tolerance(simulator, limits, sim.reason)
+        own, theirs = sim.limits_for(scenario), ref.limits_for(scenario)
+        limits = {k: v if k == "max_abs_slip_m" else max(v, theirs.get(k, v)) for k, v in own.items()}
+        return Tolerance(simulator, limits, sim.reason)
 
     def known_for(self, scenario: str, simulator: str, reference: str) -> KnownDiscrepancy | None:
         return next((k for k in self.known if k.covers(scenario, simulator, reference)), None)
@@ -93,6 +99,17 @@ def _names(entry: str, key: str, value: Any, valid: Iterable[str]) -> frozenset[
     return frozenset(value)
 
 
+def _limits(where: str, entry: Mapping[str, Any]) -> dict[str, float]:
+    limits = {}
+    for key, value in entry.items():
+        if key not in TOLERANCE_KEYS:
+            raise ToleranceError(f"{where}.{key}: unknown key (expected one of: {', '.join(TOLERANCE_KEYS)})")
+        if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value) or value <= 0:
+            raise ToleranceError(f"{where}.{key}: must be a finite number > 0, got {value!r}")
+        limits[key] = float(value)
+    return limits
+
+
 def load_tolerances(path: str | Path | None = None) -> Tolerances:
     """Read the tolerance file (default: the packaged ``tolerances.toml``) and check every entry."""
     if path is None:
@@ -108,19 +125,21 @@ def load_tolerances(path: str | Path | None = None) -> Tolerances:
         where = f"{source}: simulator.{name}"
         if name not in SIMULATORS:
             raise ToleranceError(f"{where}: unknown simulator (expected one of: {', '.join(SIMULATORS)})")
-        limits = {}
-        for key, value in entry.items():
-            if key == "reason":
-                continue
-            if key not in TOLERANCE_KEYS:
-                raise ToleranceError(f"{where}.{key}: unknown key (expected one of: {', '.join(TOLERANCE_KEYS)})")
-            if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value) \
-                    or value <= 0:
-                raise ToleranceError(f"{where}.{key}: must be a finite number > 0, got {value!r}")
-            limits[key] = float(value)
+        limits = _limits(where, {k: v for k, v in entry.items() if k not in ("reason", "scenarios")})
+        overrides = entry.get("scenarios", {})
+        if not isinstance(overrides, dict):
+            raise ToleranceError(f"{where}.scenarios: must be a table of scenario tables")
+        by_scenario = {}
+        for scenario, values in overrides.items():
+            if scenario not in SCENARIOS:
+                raise ToleranceError(f"{where}.scenarios.{scenario}: unknown scenario "
+                                     f"(expected one of: {', '.join(SCENARIOS)})")
+            if not isinstance(values, dict):
+                raise ToleranceError(f"{where}.scenarios.{scenario}: must be a table of bounds")
+            by_scenario[scenario] = _limits(f"{where}.scenarios.{scenario}", values)
         if not isinstance(entry.get("reason"), str) or not entry["reason"].strip():
             raise ToleranceError(f"{where}: every tolerance needs a `reason`")
-        by_sim[name] = Tolerance(name, limits, " ".join(entry["reason"].split()))
+        by_sim[name] = Tolerance(name, limits, " ".join(entry["reason"].split()), by_scenario)
     known = []
     for i, entry in enumerate(data.get("known", [])):
         where = f"{source}: known[{i}]"
@@ -246,7 +265,7 @@ class PairResult:
 
 def judge(traj: Trajectory, ref: Trajectory, reference: str, tolerances: Tolerances) -> PairResult:
     """Metrics and verdict of one simulated trajectory against the reference trajectory."""
-    tol = tolerances.for_pair(traj.simulator, reference)
+    tol = tolerances.for_pair(traj.simulator, reference, traj.scenario)
     metrics = error_metrics(traj, ref)
     over = {k: metrics[k] for k, bound in tol.limits.items() if k in metrics and metrics[k] > bound}
     verdict = "flagged" if over else "agree"

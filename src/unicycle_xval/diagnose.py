@@ -142,7 +142,7 @@ def _slip(result: "PairResult", tolerances: "Tolerances") -> tuple[float | None,
     if traj is None or "slip_m" not in traj.diagnostics:
         return None, None, 0.0
     k = int(np.argmax(np.abs(traj.diagnostics["slip_m"])))
-    limit = tolerances.for_simulator(result.simulator).limits.get("max_abs_slip_m")
+    limit = tolerances.for_simulator(result.simulator).limits_for(result.scenario).get("max_abs_slip_m")
     return float(abs(traj.diagnostics["slip_m"][k])), limit, float(traj.t[k])
 
 
