@@ -30,14 +30,14 @@ from pathlib import Path
 
 import numpy as np
 
-from unicycle_xval.compare import compare
-from unicycle_xval.loop import simulate
-from unicycle_xval.outputs import write_outputs
-from unicycle_xval.params import DEFAULT
-from unicycle_xval.provenance import package_versions
-from unicycle_xval.scenarios import SCENARIOS
-from unicycle_xval.simulators import SIMULATORS, make_plant, with_tag
-from unicycle_xval.sweep import SweepConfig, grid, run_sweep
+from unicycle_xval.judge.compare import compare
+from unicycle_xval.core.loop import simulate
+from unicycle_xval.report.outputs import write_outputs
+from unicycle_xval.core.params import DEFAULT
+from unicycle_xval.report.provenance import package_versions
+from unicycle_xval.core.scenarios import SCENARIOS
+from unicycle_xval.core.simulators import SIMULATORS, make_plant, with_tag
+from unicycle_xval.studies.sweep import SweepConfig, grid, run_sweep
 
 SCENARIO = SCENARIOS["fig8-closed-loop-motor"]
 

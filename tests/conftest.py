@@ -1,6 +1,13 @@
-"""Shared fixtures: one cache of simulated trajectories for the whole test session.
+"""Shared fixtures: one cache of simulated trajectories for the whole test session; and how the tests are spread
+over the cores.
 
-Several test modules need the same (simulator, scenario) runs; ``run_cached`` makes each run once.
+Several test modules need the same (simulator, scenario) runs; ``run_cached`` makes each run once (per worker).
+
+The suite runs on every core (pytest-xdist, ``--dist loadgroup``): the tests of one file stay on one worker, so
+that its module fixtures and caches are computed once (:func:`pytest_collection_modifyitems` gives each test its
+file's group), except where a file says otherwise: a module with ``SPREAD = True`` has independent tests, spread
+one by one, and a test with its own ``xdist_group`` mark (the conformance matrix, grouped by scenario) goes with
+its group.
 """
 
 from __future__ import annotations
@@ -9,11 +16,11 @@ import functools
 
 import pytest
 
-from unicycle_xval.loop import simulate
-from unicycle_xval.params import DEFAULT, Params
-from unicycle_xval.scenarios import get_scenario
-from unicycle_xval.simulators import make_plant
-from unicycle_xval.trajectory import Trajectory
+from unicycle_xval.core.loop import simulate
+from unicycle_xval.core.params import DEFAULT, Params
+from unicycle_xval.core.scenarios import get_scenario
+from unicycle_xval.core.simulators import make_plant
+from unicycle_xval.core.trajectory import Trajectory
 
 
 @functools.cache
@@ -33,6 +40,12 @@ def run_cached(simulator: str, scenario: str, params: Params = DEFAULT) -> Traje
 @pytest.fixture(scope="session")
 def run():
     return run_cached
+
+
+def pytest_collection_modifyitems(config, items):
+    for item in items:
+        if item.get_closest_marker("xdist_group") is None and not getattr(getattr(item, "module", None), "SPREAD", False):
+            item.add_marker(pytest.mark.xdist_group(item.path.name))
 
 
 def require(module: str, *, why: str):

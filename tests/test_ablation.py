@@ -9,13 +9,13 @@ import json
 
 import pytest
 
-from unicycle_xval import ablation
+from unicycle_xval.studies import ablation
 from unicycle_xval.cli.compare import main as compare_main
 from unicycle_xval.engines.analytic import AnalyticPlant
-from unicycle_xval.params import DEFAULT, Params
-from unicycle_xval.plant import HiddenDefault
-from unicycle_xval.scenarios import SCENARIOS
-from unicycle_xval.simulators import SIMULATORS, SimulatorSpec, available
+from unicycle_xval.core.params import DEFAULT, Params
+from unicycle_xval.core.plant import HiddenDefault
+from unicycle_xval.core.scenarios import SCENARIOS
+from unicycle_xval.core.simulators import SIMULATORS, SimulatorSpec, available
 
 DRAG = HiddenDefault("link-drag", "0.5 N m s/rad on the frame", "0", "the engine's manual, section 2")
 SOFT = HiddenDefault("soft-joint", "none here (it changes nothing)", "0", "a code default")

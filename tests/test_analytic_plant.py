@@ -8,10 +8,10 @@ import numpy as np
 import pytest
 from scipy.integrate import solve_ivp
 
-from unicycle_xval.dynamics import AnalyticModel
+from unicycle_xval.core.dynamics import AnalyticModel
 from unicycle_xval.engines.analytic import AnalyticPlant
-from unicycle_xval.params import DEFAULT
-from unicycle_xval.scenarios import SCENARIOS
+from unicycle_xval.core.params import DEFAULT
+from unicycle_xval.core.scenarios import SCENARIOS
 
 
 @pytest.mark.parametrize("kind", ["paper", "lagrange"])
@@ -54,7 +54,7 @@ def test_bad_options_are_rejected():
 
 def test_the_sub_step_follows_the_plants_time_scale():
     from unicycle_xval.engines.analytic import auto_substeps
-    from unicycle_xval.loop import simulate
+    from unicycle_xval.core.loop import simulate
 
     assert auto_substeps(DEFAULT, "paper") == auto_substeps(DEFAULT, "lagrange") == 2
     # A point-like frame on a long arm, frictionless: the paper model's M22 falls to If near 90 deg and the frame

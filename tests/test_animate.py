@@ -1,4 +1,4 @@
-"""Videos of a trajectory (unicycle_xval.animate): written where an OpenGL context exists (EGL on this CPU-only
+"""Videos of a trajectory (unicycle_xval.report.animate): written where an OpenGL context exists (EGL on this CPU-only
 machine), a valid MP4 / GIF with one frame per 1/fps s; where no context exists, None with a one-line note.
 
 The writers (imageio-ffmpeg for MP4, Pillow for GIF) are test dependencies: under CI (the environment variable CI
@@ -16,13 +16,13 @@ import sys
 import numpy as np
 import pytest
 
-from unicycle_xval import animate
-from unicycle_xval.loop import simulate
-from unicycle_xval.params import DEFAULT
-from unicycle_xval.pytest_plugin import require
-from unicycle_xval.scenarios import SCENARIOS
-from unicycle_xval.simulators import make_plant
-from unicycle_xval.trajectory import Trajectory
+from unicycle_xval.report import animate
+from unicycle_xval.core.loop import simulate
+from unicycle_xval.core.params import DEFAULT
+from unicycle_xval.integrations.pytest_plugin import require
+from unicycle_xval.core.scenarios import SCENARIOS
+from unicycle_xval.core.simulators import make_plant
+from unicycle_xval.core.trajectory import Trajectory
 
 NO_GL = animate.available()
 
@@ -44,8 +44,9 @@ def fig8_paper():
 
 
 def _needs_gl():
-    if NO_GL is not None:
-        pytest.skip(f"no OpenGL context here ({NO_GL}); test_without_gl_render_video_returns_none covers it")
+    from conftest import require_that
+
+    require_that(NO_GL is None, what=f"an offscreen OpenGL context (EGL or OSMesa; here: {NO_GL})")
 
 
 def test_the_frames_follow_the_run_in_real_time(fig8):
@@ -129,8 +130,8 @@ def test_a_missing_writer_is_a_note_too(fig8, tmp_path, monkeypatch, capsys):
 
 def test_without_gl_in_a_fresh_process():
     """MUJOCO_GL=disable: available() says why, render_video returns None and never raises."""
-    code = ("import sys; from unicycle_xval import animate; from unicycle_xval.params import DEFAULT\n"
-            "import numpy as np; from unicycle_xval.trajectory import Trajectory\n"
+    code = ("import sys; from unicycle_xval.report import animate; from unicycle_xval.core.params import DEFAULT\n"
+            "import numpy as np; from unicycle_xval.core.trajectory import Trajectory\n"
             "t = np.array([0.0, 0.04]); z = np.zeros(2)\n"
             "tr = Trajectory(t=t, state=np.zeros((2, 4)), x=z, u=z, tau=z)\n"
             "print(animate.available()); print(animate.render_video(tr, DEFAULT, sys.argv[1]))")
@@ -152,7 +153,7 @@ def test_bad_arguments_are_errors(fig8, tmp_path):
 
 # --- the report's video ---------------------------------------------------------------------------------------
 def _comparison(duration: float = 1.0):
-    from unicycle_xval.compare import compare
+    from unicycle_xval.judge.compare import compare
 
     sc = dataclasses.replace(SCENARIOS["fig7-open-loop"], duration_s=duration)
     return compare([sc], ["paper"], params=DEFAULT)
@@ -209,7 +210,7 @@ def test_a_renderer_that_fails_is_a_note_not_a_failure(fig7_comparison, tmp_path
 def test_the_report_embeds_the_video(fig7_comparison, tmp_path):
     _needs_gl()
     require("imageio_ffmpeg", "imageio-ffmpeg writes the MP4 (pip install imageio-ffmpeg)")
-    from unicycle_xval.report import Video, to_html, to_markdown
+    from unicycle_xval.report.document import Video, to_html, to_markdown
 
     section = animate.VideoSection(fig7_comparison)
     (video,) = [b for b in section.blocks(tmp_path / "figures") if isinstance(b, Video)]
@@ -224,7 +225,7 @@ def test_the_report_embeds_the_video(fig7_comparison, tmp_path):
 def test_without_ffmpeg_the_report_embeds_a_gif(fig7_comparison, tmp_path, monkeypatch):
     """`pip install .` alone has no imageio-ffmpeg: the report's video is then an animated GIF through Pillow."""
     _needs_gl()
-    from unicycle_xval.report import Video, to_html
+    from unicycle_xval.report.document import Video, to_html
 
     real = animate.available
     monkeypatch.setattr(animate, "available", lambda format=None: (

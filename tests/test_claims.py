@@ -1,4 +1,4 @@
-"""The paper's claims (unicycle_xval.claims): each computed from the run on a small comparison, the verdicts'
+"""The paper's claims (unicycle_xval.studies.claims): each computed from the run on a small comparison, the verdicts'
 semantics (a claim is contradicted when the numbers say so, not checkable when its scenarios are missing), and the
 numbers against closed forms."""
 
@@ -11,14 +11,15 @@ import math
 import numpy as np
 import pytest
 
-from unicycle_xval.claims import (CLAIM_KEYS, CLAIM_VERDICTS, CLAIMS, closed_loop_matrix, lower_gain_margin,
-                                  paper_claims, table_rows, to_text)
-from unicycle_xval.compare import compare
-from unicycle_xval.loop import simulate
-from unicycle_xval.params import DEFAULT
-from unicycle_xval.scenarios import SCENARIOS, Scenario
-from unicycle_xval.simulators import make_plant
-from unicycle_xval.trajectory import Trajectory
+from unicycle_xval.studies.claims.common import CLAIM_KEYS, CLAIM_VERDICTS, lower_gain_margin
+from unicycle_xval.studies.claims import CLAIMS, paper_claims, table_rows, to_text
+from unicycle_xval.analysis import linearise
+from unicycle_xval.judge.compare import compare
+from unicycle_xval.core.loop import simulate
+from unicycle_xval.core.params import DEFAULT
+from unicycle_xval.core.scenarios import SCENARIOS, Scenario
+from unicycle_xval.core.simulators import make_plant
+from unicycle_xval.core.trajectory import Trajectory
 
 SIMS = ["paper", "mujoco"]
 FIGS = ["fig7-open-loop", "fig8-closed-loop", "fig10-open-loop-clamped"]
@@ -212,8 +213,22 @@ def test_the_gain_margin_is_the_static_limit():
         params = DEFAULT.replace(plant={"mf": mf})
         c, p = params.controller, params.plant
         assert lower_gain_margin(params) == pytest.approx(c.Kp * c.torque_per_volt / (p.mf * p.rf * p.g), rel=1e-3)
-    z = closed_loop_matrix(DEFAULT)
-    assert z.shape == (4, 4) and np.max(np.abs(np.linalg.eigvals(z))) < 1
+
+
+def test_the_claims_and_the_linearisation_give_the_same_margin_and_recoverable_tilt():
+    """One linear analysis: the rider claim's lower gain margin is 1 / ``linearisation.json``'s
+    ``gain_margin_low`` and its recoverable tilt is the mf study's, for the same plant (one criterion, one
+    resolution, one run length)."""
+    params = DEFAULT.replace(plant={"mf": 25.0})
+    lin = linearise.linearise(["lagrange"], params, kp_axis=(30.0, 3e5, 2), td_axis=(1e-4, 10.0, 2),
+                              mf_values=(25.0,), recovery=True)["stability"]["mf"]
+    comparison = compare([dataclasses.replace(SCENARIOS["small-angle-5deg"], duration_s=0.01)], ["lagrange"],
+                         params=params)
+    (c,) = paper_claims(comparison, only=["rider-mass-improves-stability"], rider_extra_kg=(0.0,))
+    margin = c["values"]["mf = 25 kg"]
+    assert margin == pytest.approx(1.0 / lin["gain_margin_low"]["lagrange"]["clamped"][0], rel=1e-8)
+    tilt = next(d for d in c["details"] if d["quantity"].startswith("largest initial tilt"))["values"]
+    assert tilt["mf = 25 kg"] == lin["recovery_deg"]["free-paper"][0]
 
 
 def test_rider_mass_does_not_improve_stability(comparison):
@@ -222,7 +237,7 @@ def test_rider_mass_does_not_improve_stability(comparison):
     light, heavy = c["values"]["mf = 15 kg"], c["values"]["mf = 85 kg"]
     assert light > 5 and heavy < 1
     angle = next(d for d in c["details"] if d["quantity"].startswith("largest initial tilt"))["values"]
-    assert 40 < angle["mf = 15 kg"] < 45  # the README's "up to about 43 deg"
+    assert 40 < angle["mf = 15 kg"] < 45  # docs/analyses.md's "up to about 43 deg"
     assert angle["mf = 85 kg"] < angle["mf = 15 kg"]
 
 
@@ -264,7 +279,7 @@ def test_theta_relative_contradicts_the_published_mass_matrix(claims):
 
 def test_the_relative_angle_mass_matrix_by_sympy():
     """The numbers above, derived symbolically: with theta relative, M12 = M11 + mf rw rf cos(phi)."""
-    from unicycle_xval.pytest_plugin import require
+    from unicycle_xval.integrations.pytest_plugin import require
 
     sp = require("sympy", "sympy derives the kinetic energy")
     iw, mw, mf, rw, rf, i_f, phi, td, pd = sp.symbols("Iw mw mf rw rf If phi td pd")
@@ -354,8 +369,8 @@ def test_the_non_ideal_plant_scenarios_answer_their_claims_once_the_suite_has_th
 
 
 def test_the_claims_are_a_report_section_near_the_top(claims, tmp_path):
-    from unicycle_xval.claims import ClaimsSection
-    from unicycle_xval.report import Table, to_html
+    from unicycle_xval.studies.claims import ClaimsSection
+    from unicycle_xval.report.document import Table, to_html
 
     listed = list(claims.values())
     section = ClaimsSection(listed)
@@ -373,7 +388,7 @@ def test_the_claims_are_a_report_section_near_the_top(claims, tmp_path):
 
 def test_a_run_without_the_scenarios_says_not_checkable(tmp_path):
     """The section works on any run: the claims whose scenarios are missing say why, the table still renders."""
-    from unicycle_xval.claims import ClaimsSection, paper_claims
+    from unicycle_xval.studies.claims import ClaimsSection, paper_claims
 
     small = compare(["small-angle-5deg"], ["paper"], params=DEFAULT)
     out = paper_claims(small, recovery=False)

@@ -6,16 +6,16 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from unicycle_xval.compare import compare
-from unicycle_xval.metrics import scenario_figures
-from unicycle_xval.tolerances import ToleranceError, load_tolerances
-from unicycle_xval.diagnose import growth_shape
+from unicycle_xval.judge.compare import compare
+from unicycle_xval.judge.metrics import scenario_figures
+from unicycle_xval.judge.tolerances import ToleranceError, load_tolerances
+from unicycle_xval.judge.diagnose import growth_shape
 from unicycle_xval.engines.analytic import AnalyticPlant
-from unicycle_xval.params import DEFAULT
-from unicycle_xval.plant import Observation
-from unicycle_xval.scenarios import SCENARIOS
-from unicycle_xval.simulators import SIMULATORS, SimulatorSpec
-from unicycle_xval.trajectory import Trajectory
+from unicycle_xval.core.params import DEFAULT
+from unicycle_xval.core.plant import Observation
+from unicycle_xval.core.scenarios import SCENARIOS
+from unicycle_xval.core.simulators import SIMULATORS, SimulatorSpec
+from unicycle_xval.core.trajectory import Trajectory
 
 
 def _traj(phi, x=None, name="s"):
@@ -153,7 +153,7 @@ def test_an_engine_error_of_any_type_fails_that_pair_only(monkeypatch):
 
 
 def test_a_failing_diagnosis_keeps_the_verdict(monkeypatch):
-    import unicycle_xval.diagnose as diagnose_module
+    import unicycle_xval.judge.diagnose as diagnose_module
 
     def broken(*args, **kwargs):
         raise RuntimeError("no terms today")

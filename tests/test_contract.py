@@ -11,11 +11,11 @@ import dataclasses
 import numpy as np
 import pytest
 
-from unicycle_xval.dynamics import AnalyticModel
-from unicycle_xval.loop import simulate
-from unicycle_xval.params import DEFAULT
-from unicycle_xval.scenarios import SCENARIOS
-from unicycle_xval.simulators import SIMULATORS, make_plant
+from unicycle_xval.core.dynamics import AnalyticModel
+from unicycle_xval.core.loop import simulate
+from unicycle_xval.core.params import DEFAULT
+from unicycle_xval.core.scenarios import SCENARIOS
+from unicycle_xval.core.simulators import SIMULATORS, make_plant
 
 ALL = list(SIMULATORS)
 #: the simulators whose equations of motion are the consistent ones: they must match lagrange term by term

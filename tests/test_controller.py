@@ -7,8 +7,8 @@ import math
 import numpy as np
 import pytest
 
-from unicycle_xval.controller import PDController
-from unicycle_xval.params import DEFAULT, Params
+from unicycle_xval.core.controller import PDController
+from unicycle_xval.core.params import DEFAULT, Params
 
 
 def test_hand_computed_samples():
@@ -73,8 +73,8 @@ def test_the_loop_seeds_the_derivative_from_the_sensed_pitch():
     import numpy as np
 
     from unicycle_xval.engines.analytic import AnalyticPlant
-    from unicycle_xval.loop import simulate
-    from unicycle_xval.scenarios import SCENARIOS
+    from unicycle_xval.core.loop import simulate
+    from unicycle_xval.core.scenarios import SCENARIOS
 
     class Offset(AnalyticPlant):
         def reset(self, state, **kw):
@@ -127,10 +127,10 @@ class Bang:
 def test_a_users_own_controller_is_run_by_the_loop_with_the_sensed_state(tmp_path, monkeypatch):
     import dataclasses
 
-    from unicycle_xval.loop import simulate
-    from unicycle_xval.params import DEFAULT
-    from unicycle_xval.scenarios import SCENARIOS
-    from unicycle_xval.simulators import make_plant
+    from unicycle_xval.core.loop import simulate
+    from unicycle_xval.core.params import DEFAULT
+    from unicycle_xval.core.scenarios import SCENARIOS
+    from unicycle_xval.core.simulators import make_plant
 
     (tmp_path / "my_controllers.py").write_text(USER_CONTROLLER)
     monkeypatch.syspath_prepend(str(tmp_path))
@@ -149,8 +149,8 @@ def test_a_users_own_controller_is_run_by_the_loop_with_the_sensed_state(tmp_pat
 
 
 def test_an_unknown_controller_names_the_choices():
-    from unicycle_xval.controller import make_controller
-    from unicycle_xval.params import DEFAULT
+    from unicycle_xval.core.controller import make_controller
+    from unicycle_xval.core.params import DEFAULT
 
     with pytest.raises(ValueError, match=r"unknown 'nope' \(expected one of: pd, lqr"):
         make_controller("nope", DEFAULT)
@@ -161,11 +161,11 @@ def test_an_unknown_controller_names_the_choices():
 def test_lqr_runs_the_free_motor_scenarios_and_refuses_the_others():
     import dataclasses
 
-    from unicycle_xval.controller import unsuitable
-    from unicycle_xval.loop import simulate
-    from unicycle_xval.params import DEFAULT
-    from unicycle_xval.scenarios import SCENARIOS
-    from unicycle_xval.simulators import make_plant
+    from unicycle_xval.core.controller import unsuitable
+    from unicycle_xval.core.loop import simulate
+    from unicycle_xval.core.params import DEFAULT
+    from unicycle_xval.core.scenarios import SCENARIOS
+    from unicycle_xval.core.simulators import make_plant
 
     assert unsuitable("pd", list(SCENARIOS.values())) == {}  # the PD runs everything (it has no suits())
     bad = unsuitable("lqr", list(SCENARIOS.values()))

@@ -8,11 +8,11 @@ import dataclasses
 import numpy as np
 import pytest
 
-from unicycle_xval.convergence import study, studied
-from unicycle_xval.loop import simulate
-from unicycle_xval.params import DEFAULT
-from unicycle_xval.scenarios import SCENARIOS
-from unicycle_xval.simulators import make_plant
+from unicycle_xval.studies.convergence import study, studied
+from unicycle_xval.core.loop import simulate
+from unicycle_xval.core.params import DEFAULT
+from unicycle_xval.core.scenarios import SCENARIOS
+from unicycle_xval.core.simulators import make_plant
 
 
 @pytest.fixture(scope="module")

@@ -11,13 +11,13 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from unicycle_xval import diagnose
+from unicycle_xval.judge import diagnose
 from unicycle_xval.cli.compare import main
-from unicycle_xval.compare import compare
+from unicycle_xval.judge.compare import compare
 from unicycle_xval.engines.analytic import AnalyticPlant
-from unicycle_xval.params import DEFAULT, load_params
-from unicycle_xval.scenarios import SCENARIOS, Scenario
-from unicycle_xval.simulators import SIMULATORS, SimulatorSpec
+from unicycle_xval.core.params import DEFAULT, load_params
+from unicycle_xval.core.scenarios import SCENARIOS, Scenario
+from unicycle_xval.core.simulators import SIMULATORS, SimulatorSpec
 
 EXAMPLES = Path(__file__).resolve().parents[1] / "examples"
 
@@ -68,8 +68,8 @@ def test_a_lifting_wheel_is_lift_off_with_its_height_and_time(light_fig8):
 
 def test_the_reference_failing_its_scenario_is_said_at_the_top(tmp_path, capsys):
     out = tmp_path / "rep"
-    main(["--params", str(EXAMPLES / "unholdable.toml"), "--simulator", "mujoco", "--scenario", "fig8-closed-loop",
-          "--scenario", "fig14-clamped-30deg", "--out", str(out), "--quiet"])
+    main(["--jobs", "1", "--no-video", "--params", str(EXAMPLES / "unholdable.toml"), "--simulator", "mujoco",
+          "--scenario", "fig8-closed-loop", "--scenario", "fig14-clamped-30deg", "--out", str(out), "--quiet"])
     summary = json.loads((out / "summary.json").read_text())
     kinds = {(n["scenario"], n["kind"]) for n in summary["reference_notes"]}
     assert {("fig8-closed-loop", "not-upright"), ("fig8-closed-loop", "saturated"),
@@ -101,7 +101,7 @@ def test_a_sensitive_trajectory_is_diagnosed_as_chaos_not_model(monkeypatch):
     tiny per-step errors: the diagnosis names the trajectory's sensitivity, not the model."""
     monkeypatch.setitem(SIMULATORS, "stiff", SimulatorSpec("stiff", f"{__name__}:StiffRK4", "stiff",
                                                            tags=frozenset({"analytic"})))
-    from unicycle_xval.tolerances import load_tolerances, parse_tolerance
+    from unicycle_xval.judge.tolerances import load_tolerances, parse_tolerance
 
     tol = load_tolerances()
     monkeypatch.setitem(tol.by_simulator, "stiff", parse_tolerance(
@@ -146,7 +146,7 @@ class NoPassiveTerms(AnalyticPlant):
 def _with(monkeypatch, name, cls, **tolerance):
     monkeypatch.setitem(SIMULATORS, name, SimulatorSpec(name, f"{__name__}:{cls.__name__}", name,
                                                         tags=frozenset({"analytic"}), order=4))
-    from unicycle_xval.tolerances import load_tolerances, parse_tolerance
+    from unicycle_xval.judge.tolerances import load_tolerances, parse_tolerance
 
     tol = load_tolerances()
     monkeypatch.setitem(tol.by_simulator, name, parse_tolerance("t", name, {"factor": 3.0, "reason": "r",
@@ -172,7 +172,7 @@ def test_a_simulator_without_passive_terms_is_judged_on_m_c_g(monkeypatch):
 
 def test_a_bar_at_its_ceiling_says_the_step_is_too_coarse(monkeypatch):
     """Pymunk held to a ceiling below its own error estimate: flagged as integration, with the advice."""
-    from unicycle_xval.tolerances import load_tolerances, parse_tolerance
+    from unicycle_xval.judge.tolerances import load_tolerances, parse_tolerance
 
     tol = load_tolerances()
     monkeypatch.setitem(tol.by_simulator, "pymunk", parse_tolerance("t", "pymunk", {
@@ -186,9 +186,9 @@ def test_a_bar_at_its_ceiling_says_the_step_is_too_coarse(monkeypatch):
 
 
 def test_a_soft_constraint_is_named_when_its_residual_is_large():
-    from unicycle_xval.diagnose import causes, explain
-    from unicycle_xval.results import PairResult
-    from unicycle_xval.tolerances import Bar
+    from unicycle_xval.judge.diagnose import causes, explain
+    from unicycle_xval.judge.results import PairResult
+    from unicycle_xval.judge.tolerances import Bar
 
     bars = {"max_abs_phi_err_deg": Bar("max_abs_phi_err_deg", 1e-6, "derived", {"ceiling": 1.0}),
             "max_abs_x_err_m": Bar("max_abs_x_err_m", 1e-8, "derived", {"ceiling": 1.0})}
@@ -226,8 +226,8 @@ class FivePercentLight(ExactAccelerations):
 
 
 def _acc_diff(cls, scenario):
-    from unicycle_xval.diagnose import acceleration_differences
-    from unicycle_xval.loop import simulate
+    from unicycle_xval.judge.diagnose import acceleration_differences
+    from unicycle_xval.core.loop import simulate
 
     sc = dataclasses.replace(SCENARIOS[scenario], duration_s=1.0)
     ref_plant = AnalyticPlant(DEFAULT, kind="lagrange")
@@ -248,8 +248,8 @@ def test_the_acceleration_difference_is_the_one_newtons_law_gives():
     the largest acceleration computed here from the two models at the same reference states."""
     import re
 
-    from unicycle_xval.diagnose import samples
-    from unicycle_xval.dynamics import AnalyticModel
+    from unicycle_xval.judge.diagnose import samples
+    from unicycle_xval.core.dynamics import AnalyticModel
 
     found, ref, sc = _acc_diff(FivePercentLight, "fig8-closed-loop-motor")
     light = AnalyticModel(DEFAULT.replace(plant={"If": 0.95 * DEFAULT.plant.If}).plant, "lagrange")
@@ -274,7 +274,7 @@ def test_the_acceleration_difference_is_the_one_newtons_law_gives():
     ("a constant", lambda p, pd, td, tau: np.full_like(p, 2.0)),
 ])
 def test_the_growth_law_is_the_shape_the_difference_was_made_of(law, make):
-    from unicycle_xval.diagnose import growth_shape
+    from unicycle_xval.judge.diagnose import growth_shape
 
     rng = np.random.default_rng(3)
     phi, pd, td, tau = rng.uniform(-1.5, 1.5, (4, 200))
@@ -290,7 +290,7 @@ def test_the_growth_law_is_the_shape_the_difference_was_made_of(law, make):
 # --- the diagnosis text, word for word, for numbers chosen here ------------------------------------------------
 def _ref(n: int = 11):
     """A 10 ms reference trajectory with phi = 0.1 rad throughout (the terms' sentences quote it, in degrees)."""
-    from unicycle_xval.trajectory import Trajectory
+    from unicycle_xval.core.trajectory import Trajectory
 
     t = np.arange(n) * 1e-3
     state = np.tile([0.0, 0.1, 0.0, 0.0], (n, 1))
@@ -299,7 +299,7 @@ def _ref(n: int = 11):
 
 
 def _bars():
-    from unicycle_xval.tolerances import Bar
+    from unicycle_xval.judge.tolerances import Bar
 
     return {"max_abs_phi_err_deg": Bar("max_abs_phi_err_deg", 0.002, "derived", {"ceiling": 1.0}),
             "max_abs_x_err_m": Bar("max_abs_x_err_m", 3e-5, "derived", {"ceiling": 0.05}),
@@ -307,7 +307,7 @@ def _bars():
 
 
 def _flagged(**metrics):
-    from unicycle_xval.results import PairResult
+    from unicycle_xval.judge.results import PairResult
 
     m = {"max_abs_phi_err_deg": 0.5, "max_abs_x_err_m": 0.004, "max_step_phi_err_rad": 2e-7,
          "shadow_max_abs_phi_err_rad": 1e-9, **metrics}
@@ -351,7 +351,7 @@ def _flagged(**metrics):
 def test_the_diagnosis_reads_as_written_here(case, expected):
     """Each branch of the text from numbers chosen here: the units (deg, mm), the scales (x 1e3 for mm) and which
     sentence goes with which cause (the first names the metric's quantity, x, capitalised as every sentence)."""
-    from unicycle_xval.diagnose import ContactEvents, TermDiff, explain
+    from unicycle_xval.judge.diagnose import ContactEvents, TermDiff, explain
 
     ref, sc, bars = _ref(), SCENARIOS["fig8-closed-loop"], _bars()
     terms = [TermDiff("M[phi,phi]", 1.35, 1.8, 0.007, "sin^2(phi)"), TermDiff("D[phi]", 0.2, 3.5, 0.002)]

@@ -1,4 +1,4 @@
-"""dm_control (:mod:`unicycle_xval.dm`): the shipped MJCF as a Composer entity, balanced in an arena whose options
+"""dm_control (:mod:`unicycle_xval.integrations.dm`): the shipped MJCF as a Composer entity, balanced in an arena whose options
 are not the suite's."""
 
 from __future__ import annotations
@@ -9,15 +9,15 @@ import mujoco
 import numpy as np
 import pytest
 
-from unicycle_xval.compare import run_simulator
-from unicycle_xval.controller import PDController
-from unicycle_xval.params import DEFAULT
-from unicycle_xval.pytest_plugin import require
-from unicycle_xval.scenarios import SCENARIOS
+from unicycle_xval.judge.compare import run_simulator
+from unicycle_xval.core.controller import PDController
+from unicycle_xval.core.params import DEFAULT
+from unicycle_xval.integrations.pytest_plugin import require
+from unicycle_xval.core.scenarios import SCENARIOS
 
 # a test dependency (the extra "dm"): a skip that says so where missing, a failure under CI
 require("dm_control.composer", "dm_control is not installed (pip install -e '.[dm]')")
-dm = require("unicycle_xval.dm")
+dm = require("unicycle_xval.integrations.dm")
 
 NAMES = {f"unicycle/{n}" for n in (*dm.OBSERVABLES, "axle_x")}
 #: the bar on the PD run through the task (implicitfast, 0.5 ms) against lagrange's fig8-closed-loop-motor

@@ -20,12 +20,12 @@ import sys
 import numpy as np
 import pytest
 
-from unicycle_xval.dynamics import AnalyticModel
-from unicycle_xval.loop import simulate
-from unicycle_xval.params import DEFAULT, Params
-from unicycle_xval.plant import DynamicsTerms
-from unicycle_xval.scenarios import SCENARIOS
-from unicycle_xval.simulators import SIMULATORS, SimulatorSpec, SimulatorUnavailable, make_plant
+from unicycle_xval.core.dynamics import AnalyticModel
+from unicycle_xval.core.loop import simulate
+from unicycle_xval.core.params import DEFAULT, Params
+from unicycle_xval.core.plant import DynamicsTerms
+from unicycle_xval.core.scenarios import SCENARIOS
+from unicycle_xval.core.simulators import SIMULATORS, SimulatorSpec, SimulatorUnavailable, make_plant
 
 #: Where pyproject.toml declares drake, i.e. where Drake 1.51 publishes wheels: Linux x86_64; macOS arm64 from
 #: Python 3.13.
@@ -474,8 +474,7 @@ def test_bare_run_is_advance_without_the_harness(plants):
 # --- the registry ----------------------------------------------------------------------------------------------
 @pytest.mark.parametrize("name, contact", [("drake", False), ("drake-contact", True)])
 def test_the_registry_rows_build_the_plant(dk, name, contact):
-    if name not in SIMULATORS:
-        pytest.skip(f"{name} is not registered in unicycle_xval.simulators yet")
+    assert name in SIMULATORS, f"{name} is not registered in unicycle_xval.core.simulators"
     spec = SIMULATORS[name]
     assert spec.order == 1 and "rigid-body" in spec.tags and "consistent" in spec.tags
     assert ("contact" in spec.tags) == contact and ("ideal-rolling" in spec.tags) == (not contact)

@@ -13,9 +13,9 @@ import numpy as np
 import pytest
 
 from test_drake import DRAKE_DECLARED, require
-from unicycle_xval.loop import simulate
-from unicycle_xval.params import DEFAULT
-from unicycle_xval.scenarios import SCENARIOS
+from unicycle_xval.core.loop import simulate
+from unicycle_xval.core.params import DEFAULT
+from unicycle_xval.core.scenarios import SCENARIOS
 
 
 @pytest.fixture(scope="module")

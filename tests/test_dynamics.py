@@ -9,9 +9,9 @@ import numpy as np
 import pytest
 import sympy as sp
 
-from unicycle_xval.dynamics import AnalyticModel
+from unicycle_xval.core.dynamics import AnalyticModel
 from unicycle_xval.engines.analytic import AnalyticPlant
-from unicycle_xval.params import DEFAULT, Params
+from unicycle_xval.core.params import DEFAULT, Params
 
 P = DEFAULT.plant
 RNG_STATES = np.random.default_rng(20101).uniform([-10, -math.pi, -20, -20], [10, math.pi, 20, 20], (200, 4))

@@ -1,4 +1,4 @@
-"""The Gymnasium environment (:mod:`unicycle_xval.gym`): Gymnasium's own checker, the suite's trajectories
+"""The Gymnasium environment (:mod:`unicycle_xval.integrations.gym`): Gymnasium's own checker, the suite's trajectories
 reproduced through it by the Table 3 PD baseline, rendering where OpenGL works and construction where it does
 not."""
 
@@ -14,17 +14,17 @@ import warnings
 import numpy as np
 import pytest
 
-from unicycle_xval.compare import run_simulator
-from unicycle_xval.engines.mujoco import DEFAULT_TIMESTEP
-from unicycle_xval.params import DEFAULT
-from unicycle_xval.pytest_plugin import require
-from unicycle_xval.scenarios import SCENARIOS
+from unicycle_xval.judge.compare import run_simulator
+from unicycle_xval.engines.mujoco_model import DEFAULT_TIMESTEP
+from unicycle_xval.core.params import DEFAULT
+from unicycle_xval.integrations.pytest_plugin import require
+from unicycle_xval.core.scenarios import SCENARIOS
 
 # test dependencies (the extra "gym"): a skip that says so where missing, a failure under CI
 gymnasium = require("gymnasium", "gymnasium is not installed (pip install -e '.[gym]')")
 require("gymnasium.envs.mujoco", "Gymnasium's MuJoCo environments need imageio (pip install 'gymnasium[mujoco]')")
 check_env = require("gymnasium.utils.env_checker").check_env
-ug = require("unicycle_xval.gym")
+ug = require("unicycle_xval.integrations.gym")
 
 #: The bar on the PD baseline through the environment against the ``mujoco`` simulator (max |dphi| [deg]). Measured:
 #: 0.0 on every scenario run here (the same compiled model, the same calls to MuJoCo); float32 actions would give
@@ -49,7 +49,7 @@ def run_pd(env, scenario):
 def test_it_is_registered_and_registering_again_is_harmless():
     assert ug.ENV_ID == "unicycle_xval/MicycleBalance-v0"
     spec = gymnasium.spec(ug.ENV_ID)
-    assert spec.entry_point == "unicycle_xval.gym:MicycleBalanceEnv" and spec.max_episode_steps == 5000
+    assert spec.entry_point == "unicycle_xval.integrations.gym:MicycleBalanceEnv" and spec.max_episode_steps == 5000
     with warnings.catch_warnings():
         warnings.simplefilter("error")  # Gymnasium warns when an id is overridden
         ug.register()
@@ -139,7 +139,7 @@ def _probe(code: str, **env: str) -> subprocess.CompletedProcess:
 
 
 _RENDER = """
-    import gymnasium, numpy as np, unicycle_xval.gym as ug
+    import gymnasium, numpy as np, unicycle_xval.integrations.gym as ug
     from gymnasium.utils.env_checker import check_env
     env = gymnasium.make(ug.ENV_ID, render_mode="rgb_array", width=160, height=120)
     check_env(env.unwrapped)  # with its render checks: every declared render mode, through the spec
@@ -157,9 +157,10 @@ def test_renders_rgb_array_where_egl_works():
     """Offscreen through EGL, no display (MUJOCO_GL=egl, Mesa here), including the env checker's render checks;
     skipped where no EGL context can be made."""
     probe = _probe("from mujoco.egl import GLContext; GLContext(8, 8).make_current()", MUJOCO_GL="egl")
-    if probe.returncode != 0:
-        pytest.skip("no EGL OpenGL context on this machine (MUJOCO_GL=egl needs libEGL, e.g. Mesa's): "
-                    + (probe.stderr.strip().splitlines() or ["?"])[-1])
+    from conftest import require_that
+
+    require_that(probe.returncode == 0, what="an EGL OpenGL context (MUJOCO_GL=egl needs libEGL, e.g. Mesa's): "
+                 + (probe.stderr.strip().splitlines() or ["?"])[-1])
     out = _probe(_RENDER, MUJOCO_GL="egl")
     assert out.returncode == 0 and "rendered" in out.stdout, out.stderr
 
@@ -168,7 +169,7 @@ def test_without_an_opengl_context_only_render_fails():
     """MUJOCO_GL=disable: MuJoCo loads no GL at all. The environment builds, resets and steps; render() raises a
     RuntimeError that says what to set."""
     out = _probe("""
-        import gymnasium, unicycle_xval.gym as ug
+        import gymnasium, unicycle_xval.integrations.gym as ug
         env = gymnasium.make(ug.ENV_ID, render_mode="rgb_array")
         env.reset(seed=0)
         env.step([1.0])

@@ -20,10 +20,10 @@ from scipy.optimize import brentq
 
 from conftest import require
 from test_drake import DRAKE_DECLARED, require as require_declared
-from unicycle_xval.loop import simulate
-from unicycle_xval.params import DEFAULT
-from unicycle_xval.scenarios import get_scenario
-from unicycle_xval.simulators import SIMULATORS, make_plant
+from unicycle_xval.core.loop import simulate
+from unicycle_xval.core.params import DEFAULT
+from unicycle_xval.core.scenarios import get_scenario
+from unicycle_xval.core.simulators import SIMULATORS, make_plant
 
 ENGINES = [n for n, s in SIMULATORS.items() if "rigid-body" in s.tags and "plugin" not in s.tags]
 #: the clamped rig, no control, from 5 deg

@@ -10,13 +10,13 @@ import math
 import numpy as np
 import pytest
 
-from unicycle_xval import diagnose
-from unicycle_xval.diagnose import ContactEvents, TermDiff, causes
-from unicycle_xval.metrics import error_metrics, estimate_error
-from unicycle_xval.pairs import judge
-from unicycle_xval.results import PairResult
-from unicycle_xval.tolerances import FLOORS, Bar, load_tolerances, parse_tolerance
-from unicycle_xval.trajectory import Trajectory
+from unicycle_xval.judge import diagnose
+from unicycle_xval.judge.diagnose import ContactEvents, TermDiff, causes
+from unicycle_xval.judge.metrics import error_metrics, estimate_error
+from unicycle_xval.judge.pairs import judge
+from unicycle_xval.judge.results import PairResult
+from unicycle_xval.judge.tolerances import FLOORS, Bar, load_tolerances, parse_tolerance
+from unicycle_xval.core.trajectory import Trajectory
 
 
 def _traj(phi, x=None, name="s", diagnostics=None):
@@ -173,8 +173,8 @@ def test_a_term_is_named_beyond_round_off_and_only_then():
 
     from conftest import run_cached
     from unicycle_xval.engines.analytic import AnalyticPlant
-    from unicycle_xval.params import DEFAULT
-    from unicycle_xval.scenarios import SCENARIOS
+    from unicycle_xval.core.params import DEFAULT
+    from unicycle_xval.core.scenarios import SCENARIOS
 
     ref = run_cached("lagrange", "fig8-closed-loop")
     scenario = SCENARIOS["fig8-closed-loop"]
@@ -193,8 +193,8 @@ def test_the_slip_series_of_a_simulator_without_slip_is_zero():
     given a slip bar without the diagnostic is judged on the rest)."""
     import numpy as np
 
-    from unicycle_xval.metrics import BY_KEY
-    from unicycle_xval.trajectory import Trajectory
+    from unicycle_xval.judge.metrics import BY_KEY
+    from unicycle_xval.core.trajectory import Trajectory
 
     n = 5
     traj = Trajectory(t=np.arange(n) * 1e-3, state=np.zeros((n, 4)), x=np.zeros(n), u=np.zeros(n), tau=np.zeros(n),
@@ -215,7 +215,7 @@ def _hand(theta, phi, t=None, **diagnostics) -> Trajectory:
 
 
 def test_the_hub_creep_counts_the_hub_angle_only_where_the_reference_hub_is_stuck():
-    from unicycle_xval.metrics import BY_KEY
+    from unicycle_xval.judge.metrics import BY_KEY
 
     # the reference's hub angle theta - phi: still over the first two intervals, then turning
     ref = _hand([0.0, 0.1, 0.2, 0.5, 0.9], [0.0, 0.1, 0.2, 0.2, 0.2])
@@ -228,7 +228,7 @@ def test_the_hub_creep_counts_the_hub_angle_only_where_the_reference_hub_is_stuc
 
 
 def test_error_metrics_need_the_same_instants_and_leave_slip_to_the_engine():
-    from unicycle_xval.metrics import error_metrics
+    from unicycle_xval.judge.metrics import error_metrics
 
     ref = _hand([0.0, 0.1, 0.2], [0.3, 0.2, 0.1])
     shifted = _hand([0.0, 0.1, 0.2], [0.3, 0.2, 0.1], t=[0.0, 1e-3, 2.5e-3])
@@ -240,7 +240,7 @@ def test_error_metrics_need_the_same_instants_and_leave_slip_to_the_engine():
 
 
 def test_the_first_exceedance_is_the_first_sample_strictly_beyond_the_bound():
-    from unicycle_xval.metrics import BY_KEY, first_exceedance
+    from unicycle_xval.judge.metrics import BY_KEY, first_exceedance
 
     ref = _hand([0.0] * 6, [0.0] * 6)
     sim = _hand([0.0] * 6, [0.0, 0.0, 1e-3, 2e-3, 3e-3, 3e-3])

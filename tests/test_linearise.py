@@ -1,4 +1,4 @@
-"""Linearisation and stability (:mod:`unicycle_xval.linearise`): the analytic reference and its ZOH, every engine
+"""Linearisation and stability (:mod:`unicycle_xval.analysis.linearise`): the analytic reference and its ZOH, every engine
 within its derived bar, MuJoCo's own finite differences, paper vs lagrange, a deliberately wrong engine, the
 closed loop and its margins, the command line, the LQR gain and controller."""
 
@@ -15,14 +15,14 @@ import pytest
 import scipy.integrate
 import scipy.linalg
 
-from unicycle_xval import linearise as lin
+from unicycle_xval.analysis import closedloop, jacobians, linear, lqr, regions
 from unicycle_xval.cli.linearise import main
-from unicycle_xval.dynamics import AnalyticModel
-from unicycle_xval.params import DEFAULT
-from unicycle_xval.pytest_plugin import require
-from unicycle_xval.simulators import SIMULATORS, available, make_plant
+from unicycle_xval.core.dynamics import AnalyticModel
+from unicycle_xval.core.params import DEFAULT
+from unicycle_xval.integrations.pytest_plugin import require
+from unicycle_xval.core.simulators import SIMULATORS, available, make_plant
 
-KEYS = lin.all_keys()
+KEYS = jacobians.all_keys()
 CTRL = DEFAULT.controller
 H = CTRL.dt
 
@@ -36,13 +36,14 @@ def control_module():
 def linearised(name: str, mf_factor: float = 1.0) -> dict:
     """Every case of ``name`` (built with mf x ``mf_factor``) against the true reference, once per session."""
     params = DEFAULT if mf_factor == 1.0 else DEFAULT.replace(plant={"mf": DEFAULT.plant.mf * mf_factor})
-    return lin.linearise_simulator(name, params, reference_params=DEFAULT)
+    return jacobians.linearise_simulator(name, params, reference_params=DEFAULT)
 
 
 def needs(name: str) -> None:
+    from conftest import require_that
+
     why = available(name)
-    if why is not None:
-        pytest.skip(why)
+    require_that(why is None, what=f"simulator {name!r} ({why})")
 
 
 # --- the analytic reference -------------------------------------------------------------------------------------
@@ -50,26 +51,26 @@ def needs(name: str) -> None:
 @pytest.mark.parametrize("key", KEYS)
 def test_the_zoh_of_the_analytic_model_is_the_analytic_plant_to_1e_8(key):
     """lagrange's exact ZOH against central differences of its own RK4 plant through the plant contract."""
-    case, eq = lin.split_key(key)
-    A_ref, B_ref = lin.reference(DEFAULT, case, eq)
+    case, eq = linear.split_key(key)
+    A_ref, B_ref = linear.reference(DEFAULT, case, eq)
     with make_plant("lagrange", DEFAULT) as plant:
-        A, B = lin.finite_difference(plant, case, lin.EQUILIBRIA[eq], lin.perturbation("lagrange"), DEFAULT)
-    a, b = lin.row_errors(A, B, A_ref, B_ref, case, DEFAULT)
+        A, B = jacobians.finite_difference(plant, case, linear.EQUILIBRIA[eq], jacobians.perturbation("lagrange"), DEFAULT)
+    a, b = linear.row_errors(A, B, A_ref, B_ref, case, DEFAULT)
     assert np.max(a) < 1e-8 and np.max(b) < 1e-8, (a, b)
     assert np.allclose(B, B_ref, rtol=1e-7, atol=0)  # B entry by entry too (A's small entries, e.g.
     # A[phi, theta_dot] = 5e-8, sit under the float spacing of phi near pi: rows, not entries, are compared)
 
 
 @pytest.mark.parametrize("kind", ["lagrange", "paper"])
-@pytest.mark.parametrize("case", list(lin.CASES))
+@pytest.mark.parametrize("case", list(linear.CASES))
 @pytest.mark.parametrize("phi_deg", [0.0, 20.0, 180.0])
 def test_the_continuous_linearisation_is_the_model_differentiated(kind, case, phi_deg):
     """A_c, B_c against central differences of AnalyticModel.derivative at the (trimmed) equilibrium."""
-    c = lin.CASES[case]
+    c = linear.CASES[case]
     phi0 = math.radians(phi_deg)
     if c.actuation == "motor" and phi_deg == 20.0:
         with pytest.raises(ValueError, match="no equilibrium"):
-            lin.continuous(DEFAULT, case, phi0, kind=kind)
+            linear.continuous(DEFAULT, case, phi0, kind=kind)
         return
     model = AnalyticModel(DEFAULT.plant, kind)
     tau0 = -DEFAULT.plant.mf * DEFAULT.plant.rf * DEFAULT.plant.g * math.sin(phi0)
@@ -85,7 +86,7 @@ def test_the_continuous_linearisation_is_the_model_differentiated(kind, case, ph
     eps = 1e-6
     A = np.column_stack([(f(x0 + e, tau0) - f(x0 - e, tau0)) / (2 * eps) for e in eps * np.eye(c.n)])
     B = (f(x0, tau0 + eps) - f(x0, tau0 - eps)) / (2 * eps)
-    A_c, B_c = lin.continuous(DEFAULT, case, phi0, kind=kind)
+    A_c, B_c = linear.continuous(DEFAULT, case, phi0, kind=kind)
     assert np.allclose(A_c, A, rtol=1e-7, atol=1e-8) and np.allclose(B_c, B, rtol=1e-7, atol=1e-8)
 
 
@@ -93,18 +94,18 @@ def test_the_zoh_is_the_closed_form():
     """expm of the augmented matrix against closed forms: clamped (2 x 2), Sylvester's formula for exp(A h) and
     A^-1 (exp(A h) - I) B; free (A singular: the wheel angle), exp(A h) by eigenvectors and the integral of
     exp(A s) B by quadrature."""
-    for eq in lin.EQUILIBRIA:
-        A, B = lin.continuous(DEFAULT, "clamped", lin.EQUILIBRIA[eq])
+    for eq in linear.EQUILIBRIA:
+        A, B = linear.continuous(DEFAULT, "clamped", linear.EQUILIBRIA[eq])
         l1, l2 = np.linalg.eigvals(A)
         e1, e2 = np.exp(l1 * H), np.exp(l2 * H)
         expAh = ((l1 * e2 - l2 * e1) * np.eye(2) + (e1 - e2) * A) / (l1 - l2)
-        Ad, Bd = lin.zoh(A, B, H)
+        Ad, Bd = linear.zoh(A, B, H)
         assert np.allclose(Ad, expAh.real, rtol=1e-13, atol=1e-15)
         assert np.allclose(Bd, np.linalg.solve(A, (expAh.real - np.eye(2)) @ B), rtol=1e-10, atol=1e-16)
         for case in ("free-paper", "free-motor"):
-            A, B = lin.continuous(DEFAULT, case, lin.EQUILIBRIA[eq])
+            A, B = linear.continuous(DEFAULT, case, linear.EQUILIBRIA[eq])
             w, V = np.linalg.eig(A)
-            Ad, Bd = lin.zoh(A, B, H)
+            Ad, Bd = linear.zoh(A, B, H)
             assert np.allclose(Ad, (V @ np.diag(np.exp(w * H)) @ np.linalg.inv(V)).real, rtol=1e-12, atol=1e-14)
             integral, _ = scipy.integrate.quad_vec(lambda s: scipy.linalg.expm(A * s) @ B, 0.0, H, epsabs=1e-18,
                                                    epsrel=1e-13)
@@ -124,9 +125,9 @@ def test_every_engine_is_within_its_bar(name):
         assert entry["verdict"] == check["expected"], (key, entry["verdict"], check)
         if check["expected"] == "agree":
             assert check["worst_err_over_bar"] <= 1.0
-            assert all(b < lin.CEILING for b in check["A_bar"] + check["B_bar"]), (key, check)
+            assert all(b < jacobians.CEILING for b in check["A_bar"] + check["B_bar"]), (key, check)
         assert (entry["equilibrium"] == "hanging") == key.endswith("/hanging")
-        n = lin.CASES[lin.split_key(key)[0]].n
+        n = linear.CASES[linear.split_key(key)[0]].n
         assert np.shape(entry["A"]) == (n, n) and np.shape(entry["B"]) == (n, 1)
 
 
@@ -145,11 +146,11 @@ def test_mujoco_agrees_with_its_own_transition_fd():
     """mujoco.mjd_transitionFD (implicitfast), projected into minimal coordinates, against the plant-contract
     finite differences of the same model; the soft rolling equality adds two fast stable modes of its own."""
     needs("mujoco")
-    up = lin.mujoco_transition_check("mujoco", DEFAULT, equilibrium="upright")
+    up = jacobians.mujoco_transition_check("mujoco", DEFAULT, equilibrium="upright")
     assert up["A_rel_err"] < 1e-6 and up["B_rel_err"] < 1e-9, up
     assert len(up["full_eigenvalues"]) == 6 and len(up["constraint_modes"]) == 2
     assert all(math.hypot(*z) < 0.5 for z in up["constraint_modes"])
-    down = lin.mujoco_transition_check("mujoco", DEFAULT, equilibrium="hanging")
+    down = jacobians.mujoco_transition_check("mujoco", DEFAULT, equilibrium="hanging")
     assert down["A_rel_err"] < 1e-4 and down["B_rel_err"] < 1e-3, down  # float spacing near pi (TRANSITION_EPS)
     with pytest.raises(Exception, match="(?i)rk4|integrator"):  # why implicitfast
         import mujoco
@@ -165,11 +166,11 @@ def test_paper_and_lagrange_agree_at_upright_and_differ_as_sin2():
     r_p, r_l = linearised("paper"), linearised("lagrange")
     for key in KEYS:
         assert r_p["results"][key]["verdict"] == "agree"
-        a, b = lin.row_errors(np.array(r_p["results"][key]["A"]), np.array(r_p["results"][key]["B"])[:, 0],
+        a, b = linear.row_errors(np.array(r_p["results"][key]["A"]), np.array(r_p["results"][key]["B"])[:, 0],
                               np.array(r_l["results"][key]["A"]), np.array(r_l["results"][key]["B"])[:, 0],
-                              lin.split_key(key)[0], DEFAULT)
+                              linear.split_key(key)[0], DEFAULT)
         assert np.max(a) < 1e-9 and np.max(b) < 1e-9  # the plants' maps, not only their verdicts
-    rows = lin.paper_vs_lagrange(DEFAULT, (0.0, 1.0, 2.0, 5.0, 10.0, 30.0))
+    rows = linear.paper_vs_lagrange(DEFAULT, (0.0, 1.0, 2.0, 5.0, 10.0, 30.0))
     assert rows[0]["rel_diff"] == 0.0
     ratios = [r["over_sin2"] for r in rows[1:]]
     assert max(ratios[:4]) / min(ratios[:4]) < 1.03  # grows as sin^2 phi at small angles
@@ -187,11 +188,11 @@ def test_a_five_percent_heavier_frame_is_flagged(name):
 
 # --- the closed loop -----------------------------------------------------------------------------------------
 
-@pytest.mark.parametrize("case", list(lin.CASES))
+@pytest.mark.parametrize("case", list(linear.CASES))
 def test_the_table3_loop_of_lagrange_is_stable_with_finite_margins(case):
-    A, B = lin.reference(DEFAULT, case)
-    c = lin.CASES[case]
-    Phi = lin.closed_loop(A, B, CTRL, case)
+    A, B = linear.reference(DEFAULT, case)
+    c = linear.CASES[case]
+    Phi = closedloop.closed_loop(A, B, CTRL, case)
     assert Phi.shape == (c.n + 2,) * 2
     w, V = np.linalg.eig(Phi)
     at_one = np.abs(w - 1.0) < 1e-12
@@ -202,8 +203,8 @@ def test_the_table3_loop_of_lagrange_is_stable_with_finite_margins(case):
         v = np.abs(V[:, at_one][:, 0])
         assert v[0] == pytest.approx(1.0) and np.all(v[1:] < 1e-9)
     assert np.all(np.abs(w[~at_one]) < 1.0)
-    assert lin.spectral_radius(A, B, CTRL, case) < 1.0
-    m = lin.margins(A, B, CTRL, case)
+    assert closedloop.spectral_radius(A, B, CTRL, case) < 1.0
+    m = closedloop.margins(A, B, CTRL, case)
     for key in ("gain_margin", "phase_margin_deg", "delay_margin_s"):
         assert m[key] is not None and math.isfinite(m[key]) and m[key] > 0, (key, m)
     assert 1.0 < m["gain_margin"] and 0.0 < m["gain_margin_low"] < 1.0
@@ -213,51 +214,51 @@ def test_the_table3_loop_of_lagrange_is_stable_with_finite_margins(case):
     # the gain margins bound the stable range of the loop gain
     for k, stable in ((m["gain_margin"] * 0.999, True), (m["gain_margin"] * 1.001, False),
                       (m["gain_margin_low"] * 1.001, True), (m["gain_margin_low"] * 0.999, False)):
-        assert (lin.spectral_radius(A, B, CTRL, case, gain=k) < 1.0) == stable
+        assert (closedloop.spectral_radius(A, B, CTRL, case, gain=k) < 1.0) == stable
     # whole samples of delay: stable just under the delay margin, unstable just over it
     d = int(m["delay_margin_s"] / H)
-    assert lin.spectral_radius(A, B, CTRL, case, delay_samples=d) < 1.0
-    assert lin.spectral_radius(A, B, CTRL, case, delay_samples=d + 1) > 1.0
+    assert closedloop.spectral_radius(A, B, CTRL, case, delay_samples=d) < 1.0
+    assert closedloop.spectral_radius(A, B, CTRL, case, delay_samples=d + 1) > 1.0
     # s = ln(z)/h, natural frequency and damping ratio
-    for pole in lin.pole_summary(lin.poles(A, B, CTRL, case), H):
+    for pole in closedloop.pole_summary(closedloop.poles(A, B, CTRL, case), H):
         if pole["zeta"] is not None:
             s = complex(pole["s_re"], pole["s_im"])
             assert np.exp(s * H) == pytest.approx(complex(pole["z_re"], pole["z_im"]), abs=1e-12)
             assert -1e-9 <= pole["zeta"] <= 1.0 + 1e-12
 
 
-@pytest.mark.parametrize("case", list(lin.CASES))
+@pytest.mark.parametrize("case", list(linear.CASES))
 def test_the_margins_agree_with_python_control(case):
     control = control_module()
-    A, B = lin.reference(DEFAULT, case)
-    c = lin.CASES[case]
+    A, B = linear.reference(DEFAULT, case)
+    c = linear.CASES[case]
     keep = slice(0, None) if c.clamped else slice(1, None)
     Ar, Br = A[keep, keep], B[keep]
     C = np.zeros((1, Ar.shape[0]))
     C[0, c.phi_index - (0 if c.clamped else 1)] = 1.0
-    a, b, kt = lin._gains(CTRL)
+    a, b, kt = closedloop._gains(CTRL)
     pd = control.tf([kt * (CTRL.Kp + b), -kt * (CTRL.Kp * a + b)], [1.0, -a], H)
     loop = pd * control.tf(control.ss(Ar, Br[:, None], C, 0.0, H))
     with warnings.catch_warnings():  # its note that it falls back to the frequency-response method
         warnings.simplefilter("ignore", UserWarning)
         gm, pm, _, _, wgc, _ = control.stability_margins(loop)
-    m = lin.margins(A, B, CTRL, case)
+    m = closedloop.margins(A, B, CTRL, case)
     assert m["gain_margin"] == pytest.approx(gm, rel=1e-6)
     assert m["phase_margin_deg"] == pytest.approx(pm, rel=1e-6)
     assert m["crossover_rad_s"] == pytest.approx([wgc], rel=1e-6)
     cl = control.poles(control.feedback(loop, 1))
-    ours = lin.poles(A, B, CTRL, case)
+    ours = closedloop.poles(A, B, CTRL, case)
     ours = ours[(np.abs(ours) > 1e-9) & (np.abs(ours - 1.0) > 1e-12)]  # less the structural z = 0 and z = 1
     assert np.sort_complex(ours) == pytest.approx(np.sort_complex(cl), abs=1e-8)  # polynomial roots
 
 
 def test_the_stability_region_is_the_same_on_a_process_pool():
-    lins = {"lagrange": {c: lin.reference(DEFAULT, c) for c in lin.CASES}}
+    lins = {"lagrange": {c: linear.reference(DEFAULT, c) for c in linear.CASES}}
     kps, tds = np.geomspace(30, 3e5, 6), np.geomspace(1e-4, 10, 5)
-    serial = lin.stability_region(lins, CTRL, kps, tds)
+    serial = regions.stability_region(lins, CTRL, kps, tds)
     with ProcessPoolExecutor(max_workers=2) as pool:
-        parallel = lin.stability_region(lins, CTRL, kps, tds, executor=pool)
-    for c in lin.CASES:
+        parallel = regions.stability_region(lins, CTRL, kps, tds, executor=pool)
+    for c in linear.CASES:
         assert np.array_equal(serial["lagrange"][c], parallel["lagrange"][c])
         rho = serial["lagrange"][c]
         assert rho.shape == (6, 5)
@@ -271,10 +272,10 @@ def test_the_recovery_angle_is_the_saturated_motor_against_gravity():
     at 85 kg the Table 3 loop is unstable (Kp k_t < mf rf g) and recovers from nothing."""
     p = DEFAULT.plant
     hold = math.degrees(math.asin(CTRL.tau_full_scale / (p.mf * p.rf * p.g)))
-    angle = lin.recovery_angle(DEFAULT, "clamped", resolution_deg=0.2)
+    angle = closedloop.recovery_angle(DEFAULT, "clamped", resolution_deg=0.2)
     assert hold - 0.5 < angle <= hold
     heavy = DEFAULT.replace(plant={"mf": 85.0})
-    assert lin.recovery_angle(heavy, "clamped", resolution_deg=1.0) == 0.0
+    assert closedloop.recovery_angle(heavy, "clamped", resolution_deg=1.0) == 0.0
 
 
 # --- the command line ----------------------------------------------------------------------------------------
@@ -297,7 +298,7 @@ def test_the_cli_writes_the_documented_file(tmp_path, capsys):
                 assert set(e) == base and e["equilibrium"] == "hanging"
             else:
                 assert set(e) == base | closed and e["equilibrium"] == "upright"
-                assert len(e["closed_loop_poles"]) == lin.CASES[key].n + 2
+                assert len(e["closed_loop_poles"]) == linear.CASES[key].n + 2
                 assert all(len(p) == 2 for p in e["closed_loop_poles"])
             assert e["verdict"] in ("agree", "flagged", "failed")
     assert data["stability"]["mf"]["mf_kg"] == [15.0, 85.0]
@@ -323,7 +324,7 @@ def test_the_cli_refuses_bad_input_in_one_line(argv, message, capsys, tmp_path):
 
 
 def test_an_unexpected_verdict_exits_1(tmp_path, monkeypatch, capsys):
-    monkeypatch.setattr(lin, "expected_verdict", lambda sim, case: ("flagged", "a test's expectation"))
+    monkeypatch.setattr(jacobians, "expected_verdict", lambda sim, case: ("flagged", "a test's expectation"))
     rc = main(["--simulator", "lagrange", "--out", str(tmp_path), "--grid", "3", "--mf", "15", "--no-recovery",
                "--quiet"])
     assert rc == 1 and "UNEXPECTED" in capsys.readouterr().out
@@ -332,17 +333,17 @@ def test_an_unexpected_verdict_exits_1(tmp_path, monkeypatch, capsys):
 # --- LQR -------------------------------------------------------------------------------------------------------
 
 def test_the_lqr_gain_stabilises_the_linearisation():
-    K = lin.lqr_gain(DEFAULT)
+    K = lqr.lqr_gain(DEFAULT)
     assert K.shape == (1, 4)
-    A, B = lin.reference(DEFAULT, "free-motor")
+    A, B = linear.reference(DEFAULT, "free-motor")
     assert np.max(np.abs(np.linalg.eigvals(A - np.outer(B, K)))) < 1.0
 
 
 def test_the_lqr_gain_is_python_controls_dlqr():
     control = control_module()
-    K = lin.lqr_gain(DEFAULT)
-    A, B = lin.reference(DEFAULT, "free-motor")
-    Q, R = lin.lqr_weights(DEFAULT)
+    K = lqr.lqr_gain(DEFAULT)
+    A, B = linear.reference(DEFAULT, "free-motor")
+    Q, R = lqr.lqr_weights(DEFAULT)
     K_c, _, _ = control.dlqr(A, B[:, None], Q, R)
     assert K == pytest.approx(np.asarray(K_c), rel=1e-8)
 
@@ -350,7 +351,7 @@ def test_the_lqr_gain_is_python_controls_dlqr():
 def test_the_lqr_controller_holds_the_lagrange_plant_upright_from_10_deg():
     """From 10 deg, motor actuation, the loop of loop.simulate (sense, compute, act, step) for 10 s: upright, and
     the wheel back near where it started (its slowest pair, s = -0.49 +- 0.39j, takes a few seconds)."""
-    ctrl = lin.LQRController(DEFAULT)
+    ctrl = lqr.LQRController(DEFAULT)
     with pytest.raises(TypeError, match="update_state"):
         ctrl.update(0.1)
     phis, us = [], []
@@ -374,4 +375,4 @@ def test_the_lqr_controller_holds_the_lagrange_plant_upright_from_10_deg():
 
 def test_a_wrong_gain_is_refused():
     with pytest.raises(ValueError, match="K: must be 1 x 4"):
-        lin.LQRController(DEFAULT, K=np.ones(3))
+        lqr.LQRController(DEFAULT, K=np.ones(3))

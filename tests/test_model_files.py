@@ -17,10 +17,14 @@ from unicycle_xval import model_file
 from unicycle_xval.cli.compare import main
 from unicycle_xval.cli.model_card import main as card_main
 
+#: independent tests (each its own files and run): spread over the cores one by one (tests/conftest.py)
+SPREAD = True
+
 MJCF = model_file("unicycle.xml").read_text()
 URDF = model_file("unicycle.urdf").read_text()
-#: a 2 s run: every edit below shows within it
-SHORT = ["--duration", "2"]
+#: a 2 s run (every edit below shows within it), in this process, without the video (what the report shows is
+#: tests/test_report.py's)
+SHORT = ["--duration", "2", "--no-video", "--jobs", "1"]
 
 FRAME_INERTIAL_URDF = '<origin xyz="0 0 0.3" rpy="0 0 0"/>\n      <mass value="15.0"/>'
 LAMP_MJCF = ('<geom name="frame_rod"', '<body name="lamp" pos="0 0 0.6"><inertial pos="0 0 0" mass="1" '

@@ -12,11 +12,11 @@ import mujoco
 import numpy as np
 import pytest
 
-from unicycle_xval.dynamics import AnalyticModel
-from unicycle_xval.engines.mujoco import (DEFAULT_IMPRATIO, DEFAULT_TIMESTEP, MujocoPlant, build_model,
-                                          build_spec, model_path)
-from unicycle_xval.params import DEFAULT, Params, load_params
-from unicycle_xval.simulators import make_plant
+from unicycle_xval.core.dynamics import AnalyticModel
+from unicycle_xval.engines.mujoco_model import DEFAULT_IMPRATIO, DEFAULT_TIMESTEP, build_model, build_spec, model_path
+from unicycle_xval.engines.mujoco import MujocoPlant
+from unicycle_xval.core.params import DEFAULT, Params, load_params
+from unicycle_xval.core.simulators import make_plant
 
 #: every plant key changed, plus the motor range and the control rate (tested through a TOML file below)
 NONDEFAULT_TOML = """

@@ -11,10 +11,11 @@ import mujoco
 import numpy as np
 import pytest
 
-from unicycle_xval.engines.mujoco import DEFAULT_IMPRATIO, DEFAULT_TIMESTEP, FRICTION_SOLIMP, MujocoPlant
-from unicycle_xval.loop import simulate
-from unicycle_xval.params import DEFAULT
-from unicycle_xval.scenarios import SCENARIOS
+from unicycle_xval.engines.mujoco_model import DEFAULT_IMPRATIO, DEFAULT_TIMESTEP, FRICTION_SOLIMP
+from unicycle_xval.engines.mujoco import MujocoPlant
+from unicycle_xval.core.loop import simulate
+from unicycle_xval.core.params import DEFAULT
+from unicycle_xval.core.scenarios import SCENARIOS
 
 NAMES = [d.name for d in MujocoPlant.HIDDEN_DEFAULTS]
 SOLIMP = (0.9, 0.95, 0.001, 0.5, 2.0)  # MuJoCo's default solimp (equality, geom, joint friction)

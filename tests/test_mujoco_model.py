@@ -7,8 +7,8 @@ import mujoco
 import numpy as np
 import pytest
 
-from unicycle_xval.engines.mujoco import build_model, build_spec, model_path
-from unicycle_xval.params import DEFAULT
+from unicycle_xval.engines.mujoco_model import build_model, build_spec, model_path
+from unicycle_xval.core.params import DEFAULT
 
 
 def _step_randomly(m: mujoco.MjModel, d: mujoco.MjData, seconds: float, seed: int = 0) -> None:

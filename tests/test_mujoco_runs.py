@@ -1,11 +1,10 @@
 """MuJoCo in motion: the contact inside its friction cone, other parameters, energy conservation, and the
 comparison CLI. The errors against ``lagrange`` on every scenario (and the slip, penetration and constraint
-residual) are held to the measured figures (models/README.md, from measured.toml) by tests/test_accuracy.py.
+residual) are held to the measured figures (models/README.md, from measured.toml) by tests/test_conformance.py.
 """
 
 from __future__ import annotations
 
-import csv
 import json
 import math
 import subprocess
@@ -15,18 +14,17 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from unicycle_xval.dynamics import AnalyticModel
+from unicycle_xval.core.dynamics import AnalyticModel
 from unicycle_xval.engines.mujoco import MujocoPlant
-from unicycle_xval.params import DEFAULT
-from unicycle_xval.scenarios import SCENARIOS, get_scenario
-from unicycle_xval.trajectory import CSV_HEADER
+from unicycle_xval.core.params import DEFAULT
+from unicycle_xval.core.scenarios import SCENARIOS, get_scenario
 
 REPO = Path(__file__).resolve().parents[1]
 DEG = math.pi / 180.0
 
 
 #: the scenarios of the ideal plant (the others vary the parameters: hub friction, IMU, a slipping tyre). The
-#: errors against lagrange on every scenario are held to the measured figures by tests/test_accuracy.py.
+#: errors against lagrange on every scenario are held to the measured figures by tests/test_conformance.py.
 IDEAL = [n for n, s in SCENARIOS.items() if not s.variant]
 
 
@@ -55,7 +53,7 @@ def test_nondefault_parameters_run_through(run, scenario):
     params = DEFAULT.replace(plant={"rw": 0.25, "rf": 0.42, "mw": 9.0, "mf": 27.0, "If": 0.8, "Iw": 0.21,
                                     "mu_phi": 2.2, "mu_theta": 0.31, "g": 9.7},
                              controller={"rate_hz": 500.0, "tau_full_scale": 45.0})
-    from unicycle_xval.compare import compare
+    from unicycle_xval.judge.compare import compare
 
     (r,) = compare([scenario], ["mujoco"], params=params).results  # the bar derived in the run
     assert r.verdict == "agree", r.diagnosis
@@ -107,31 +105,8 @@ def test_friction_dissipates_at_the_table1_rate():
 
 # --- the comparison CLI (scripts/compare.py) ----------------------------------------------
 def _compare(*args: str) -> subprocess.CompletedProcess:
-    return subprocess.run([sys.executable, str(REPO / "scripts" / "compare.py"), "--quiet", *args],
+    return subprocess.run([sys.executable, str(REPO / "scripts" / "compare.py"), "--quiet", "--jobs", "1", *args],
                           capture_output=True, text=True, timeout=600, cwd=REPO)
-
-
-def test_compare_cli_writes_every_scenario_with_verdicts(tmp_path):
-    out = tmp_path / "report"
-    proc = _compare("--simulator", "mujoco", "--simulator", "mujoco-contact", "--out", str(out))
-    assert proc.returncode == 0, proc.stdout[-2000:] + proc.stderr[-2000:]
-    summary = json.loads((out / "summary.json").read_text())
-    entries = {(e["scenario"], e["simulator"]): e for e in summary["results"]}
-    for scenario in SCENARIOS:
-        for simulator in ("mujoco", "mujoco-contact"):
-            path = out / "trajectories" / scenario / f"{simulator}.csv"
-            with path.open() as fh:
-                assert fh.readline().strip() == CSV_HEADER
-                rows = sum(1 for _ in csv.reader(fh))
-            assert rows == get_scenario(scenario).samples(DEFAULT.controller.rate_hz) + 1
-            entry = entries[(scenario, simulator)]
-            assert entry["verdict"] in {"agree", "flagged"}
-            if simulator == "mujoco":  # agrees wherever no known discrepancy is declared (tolerances.toml)
-                assert entry["verdict"] == entry["expected_verdict"], entry
-                assert entry["verdict"] == "agree" or "integration" in entry["diagnosis_causes"], entry
-            elif entry["verdict"] == "flagged":
-                assert "slip" in entry["diagnosis"].lower(), entry
-            assert {"max_abs_phi_err_rad", "rms_phi_err_rad", "max_abs_x_err_m"} <= entry["metrics"].keys()
 
 
 def test_compare_cli_params_file_reaches_the_mujoco_model(tmp_path):

@@ -14,11 +14,11 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from unicycle_xval.loop import simulate
-from unicycle_xval.params import DEFAULT, ParameterError, Params, load_params
-from unicycle_xval.scenarios import SCENARIOS, hold_threshold, start_traction
-from unicycle_xval.sensor import Sensor
-from unicycle_xval.simulators import make_plant
+from unicycle_xval.core.loop import simulate
+from unicycle_xval.core.params import DEFAULT, ParameterError, Params, load_params
+from unicycle_xval.core.scenarios import SCENARIOS, hold_threshold, start_traction
+from unicycle_xval.core.sensor import Sensor
+from unicycle_xval.core.simulators import make_plant
 
 EXAMPLES = Path(__file__).resolve().parents[1] / "examples"
 P = DEFAULT.plant
@@ -218,7 +218,7 @@ def test_the_fig9_scenarios_hold_and_fall_on_another_unicycle(name, falls):
 def test_start_traction_is_what_newtons_law_gives_at_the_first_tick():
     """At rest, the ground's tangential force is the whole unicycle's momentum rate: checked against the
     consistent model's own accelerations through validity.ground_forces on the reference's first sample."""
-    from unicycle_xval.validity import ground_forces
+    from unicycle_xval.judge.validity import ground_forces
 
     sc = dataclasses.replace(SCENARIOS["fig8-closed-loop-motor"], duration_s=0.01)
     traj, _ = run(DEFAULT, sc)
@@ -248,6 +248,6 @@ def test_bad_open_question_parameters_are_refused_naming_the_key(tmp_path, text,
 def test_sample_times_are_the_decimals_written():
     """0.005 s is 1/200 s exactly in the schedule (a float 0.005 is a little more), so sample 0 arrives at tick 5
     and not one tick later."""
-    from unicycle_xval.sensor import _exact
+    from unicycle_xval.core.sensor import _exact
 
     assert _exact(0.005) == Fraction(1, 200) and _exact(300.0) == 300

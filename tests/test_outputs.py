@@ -11,10 +11,10 @@ from pathlib import Path
 
 import pytest
 
-from unicycle_xval import outputs
-from unicycle_xval.compare import compare
-from unicycle_xval.outputs import OutputError, write_outputs
-from unicycle_xval.params import DEFAULT
+from unicycle_xval.report import outputs
+from unicycle_xval.judge.compare import compare
+from unicycle_xval.report.outputs import OutputError, write_outputs
+from unicycle_xval.core.params import DEFAULT
 
 SCRIPT = Path(__file__).resolve().parents[1] / "scripts" / "compare.py"
 
@@ -93,7 +93,7 @@ def test_out_never_replaces_what_is_not_a_report(small_comparison, tmp_path):
 
 
 def test_the_report_folder_gets_the_ordinary_permissions(small_comparison, tmp_path):
-    from unicycle_xval.atomic import umask
+    from unicycle_xval.core.atomic import umask
 
     write_outputs(small_comparison, tmp_path / "rep")
     assert (tmp_path / "rep").stat().st_mode & 0o777 == 0o777 & ~umask()
@@ -113,7 +113,7 @@ def test_what_a_killed_run_left_is_tidied_on_the_next(small_comparison, tmp_path
     stale.mkdir()
     (stale / "summary.json").write_text("{}")
     os.utime(stale, (time.time() - 7200, time.time() - 7200))
-    from unicycle_xval.outputs import _recover
+    from unicycle_xval.report.outputs import _recover
 
     _recover(out)
     assert _snapshot(out) == before and sorted(os.listdir(tmp_path)) == ["rep"]

@@ -1,4 +1,4 @@
-"""The paper's figures redrawn (unicycle_xval.paperfigs) and the command that writes docs/paper/."""
+"""The paper's figures redrawn (unicycle_xval.studies.paperfigs) and the command that writes docs/paper/."""
 
 from __future__ import annotations
 
@@ -15,9 +15,9 @@ import numpy as np  # noqa: E402
 import pytest  # noqa: E402
 
 from unicycle_xval.cli.paperfigs import main  # noqa: E402
-from unicycle_xval.compare import compare  # noqa: E402
-from unicycle_xval.paperfigs import PAPER_FIGURES, SCENARIOS_NEEDED, draw, make_figure  # noqa: E402
-from unicycle_xval.params import DEFAULT  # noqa: E402
+from unicycle_xval.judge.compare import compare  # noqa: E402
+from unicycle_xval.studies.paperfigs import PAPER_FIGURES, SCENARIOS_NEEDED, draw, make_figure  # noqa: E402
+from unicycle_xval.core.params import DEFAULT  # noqa: E402
 
 ROOT = Path(__file__).resolve().parent.parent
 PNG = b"\x89PNG\r\n\x1a\n"
@@ -143,8 +143,8 @@ def test_the_script_is_a_thin_wrapper():
 
 def test_the_figures_are_a_report_section(comparison, tmp_path):
     """In the default report: "The paper's figures", each drawn into figures/paper/, the claims about it named."""
-    from unicycle_xval.paperfigs import PaperFiguresSection
-    from unicycle_xval.report import Figure, Heading
+    from unicycle_xval.studies.paperfigs import PaperFiguresSection
+    from unicycle_xval.report.document import Figure, Heading
 
     claims = [{"id": "fig7-rest-inverted", "where": "Sec. 6.1, Fig. 7", "verdict": "holds"}]
     section = PaperFiguresSection(comparison, claims)
@@ -159,7 +159,7 @@ def test_the_figures_are_a_report_section(comparison, tmp_path):
 
 
 def test_a_run_without_a_figure_scenario_says_which_are_not_drawn(tmp_path):
-    from unicycle_xval.paperfigs import PaperFiguresSection
+    from unicycle_xval.studies.paperfigs import PaperFiguresSection
 
     small = compare(["fig7-open-loop"], ["paper"], params=DEFAULT)
     section = PaperFiguresSection(small)

@@ -7,7 +7,7 @@ import math
 
 import pytest
 
-from unicycle_xval.params import DEFAULT, ParameterError, Params, from_mapping, load_params
+from unicycle_xval.core.params import DEFAULT, ParameterError, Params, from_mapping, load_params
 
 
 def test_defaults_are_table_1_and_table_3():

@@ -1,4 +1,4 @@
-"""Pinocchio as an independent, term-level check of the URDF (``unicycle_xval.pinocchio_terms``): its M, C and G of
+"""Pinocchio as an independent, term-level check of the URDF (``unicycle_xval.engines.pinocchio_terms``): its M, C and G of
 ``models/unicycle.urdf``, and of a URDF generated for parameters far from Table 1, at random states equal the
 consistent ``lagrange`` model's (less the URDF's two 1e-9 kg carriages, accounted for from the constants) and
 PyBullet's own terms of the same file, to round-off.
@@ -18,12 +18,12 @@ import numpy as np
 import pytest
 
 from unicycle_xval import model_file
-from unicycle_xval.dynamics import AnalyticModel
+from unicycle_xval.core.dynamics import AnalyticModel
 from unicycle_xval.engines.planar import JOINTS, rolling_jacobian
-from unicycle_xval.params import DEFAULT, Params
-from unicycle_xval.plant import DynamicsTerms
-from unicycle_xval.simulators import make_plant
-from unicycle_xval.urdf import CARRIAGE_MASS, LINKS, urdf_text
+from unicycle_xval.core.params import DEFAULT, Params
+from unicycle_xval.core.plant import DynamicsTerms
+from unicycle_xval.core.simulators import make_plant
+from unicycle_xval.engines.urdf import CARRIAGE_MASS, LINKS, urdf_text
 
 #: Where pyproject.toml declares pin (a test extra): where it publishes wheels, Linux and macOS.
 PIN_DECLARED = sys.platform in ("linux", "darwin")
@@ -55,7 +55,7 @@ def pin():
 
 @pytest.fixture(scope="module")
 def pt(pin):
-    return importlib.import_module("unicycle_xval.pinocchio_terms")
+    return importlib.import_module("unicycle_xval.engines.pinocchio_terms")
 
 
 @pytest.fixture(scope="module")
@@ -94,8 +94,8 @@ def test_the_package_imports_without_pinocchio_and_the_call_says_what_is_missing
     """Needs no Pinocchio: it is hidden from the import system."""
     for name in [m for m in sys.modules if m == "pinocchio" or m.startswith("pinocchio.")] or ["pinocchio"]:
         monkeypatch.setitem(sys.modules, name, None)
-    monkeypatch.delitem(sys.modules, "unicycle_xval.pinocchio_terms", raising=False)
-    module = importlib.import_module("unicycle_xval.pinocchio_terms")
+    monkeypatch.delitem(sys.modules, "unicycle_xval.engines.pinocchio_terms", raising=False)
+    module = importlib.import_module("unicycle_xval.engines.pinocchio_terms")
     module._model.cache_clear()
     with pytest.raises(ModuleNotFoundError, match="pinocchio"):
         module.urdf_terms(model_file("unicycle.urdf"), np.zeros(4), rw=DEFAULT.plant.rw)
@@ -179,7 +179,7 @@ def test_pinocchio_and_pybullet_agree_on_the_same_urdf(pt, urdfs, which):
 
 def test_term_differences_are_relative_to_each_terms_size():
     """Needs no Pinocchio."""
-    pt = importlib.import_module("unicycle_xval.pinocchio_terms")
+    pt = importlib.import_module("unicycle_xval.engines.pinocchio_terms")
     a = DynamicsTerms(np.eye(2) * 2.0, np.array([0.0, 1e-3]), np.array([0.0, 40.0]), None, np.array([0.0, 1.0]))
     b = DynamicsTerms(np.eye(2) * 2.0 + 1e-6, np.array([0.0, 0.0]), np.array([0.0, 44.0]), np.zeros(2),
                       np.array([0.0, 1.0]))

@@ -16,7 +16,7 @@ from pathlib import Path
 
 import pytest
 
-from unicycle_xval.scenarios import SCENARIOS
+from unicycle_xval.core.scenarios import SCENARIOS
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -39,6 +39,19 @@ class Untolerated(AnalyticPlant):
 
 class Broken:
     """Not a Plant at all."""
+
+
+from unicycle_xval.core.simulators import make_plant  # noqa: E402 - the registry itself, while it loads plugins
+
+
+class Reuses(AnalyticPlant):
+    """A plugin that reuses a built-in row through the registry (imported while the registry loads it)."""
+
+    tags = ("analytic", "consistent")
+    tolerance = {"max_abs_phi_err_deg": 1e-6, "max_abs_x_err_m": 1e-8, "reason": "the lagrange model"}
+
+    def __init__(self, params, **options):
+        super().__init__(params, kind=make_plant("lagrange", params).options["kind"])
 '''
 
 ENTRY_POINTS = """
@@ -46,6 +59,7 @@ ENTRY_POINTS = """
 demo = xval_demo_plugin:Demo
 untolerated = xval_demo_plugin:Untolerated
 broken = xval_demo_plugin:Broken
+reuses = xval_demo_plugin:Reuses
 mujoco = xval_demo_plugin:Demo
 """
 
@@ -86,7 +100,7 @@ def test_a_plugin_is_a_simulator_of_compare(plugin_path, tmp_path):
     results = json.loads((out / "summary.json").read_text())["results"]
     assert [(r["simulator"], r["verdict"]) for r in results] == [("demo", "agree")] * 2
     # a broken plugin, and one that takes a built-in name, are skipped with a warning naming them
-    assert "'broken'" in proc.stderr and "not a unicycle_xval.plant.Plant subclass" in proc.stderr
+    assert "'broken'" in proc.stderr and "not a unicycle_xval.core.plant.Plant subclass" in proc.stderr
     assert "'mujoco'" in proc.stderr and "the name is taken" in proc.stderr
 
 
@@ -100,7 +114,7 @@ def test_a_plugin_without_a_tolerance_is_told_which_it_needs(plugin_path, tmp_pa
 
 def test_a_plugin_is_in_the_conformance_matrix_and_in_sweeps(plugin_path, demo_only, tmp_path):
     # the installed conformance matrix (the pytest plugin), on the plugin's simulator: one test per scenario
-    proc = _run(demo_only, "-m", "pytest", "-q", "-p", "no:cacheprovider", "--pyargs", "unicycle_xval.conformance",
+    proc = _run(demo_only, "-m", "pytest", "-q", "-p", "no:cacheprovider", "--pyargs", "unicycle_xval.integrations.conformance",
                 "--xval-simulator", "demo", "--xval-duration", "1", cwd=tmp_path)
     assert proc.returncode == 0, proc.stdout + proc.stderr
     assert f"{len(SCENARIOS)} passed" in proc.stdout  # one per scenario
@@ -111,9 +125,34 @@ def test_a_plugin_is_in_the_conformance_matrix_and_in_sweeps(plugin_path, demo_o
     assert "demo.max_abs_phi_err_deg" in header
 
 
+def test_plugins_load_on_first_use_and_may_import_the_registry(plugin_path):
+    """Importing the registry loads no plugin; its first use does, so a plugin importing
+    ``unicycle_xval.core.simulators`` finds it whole; a plugin that cannot be loaded says why in one line when
+    asked for, and a default run leaves it out like an engine that is not installed."""
+    code = textwrap.dedent("""
+        import sys, warnings
+        warnings.simplefilter("ignore")
+        import unicycle_xval.core.simulators as reg
+        assert "xval_demo_plugin" not in sys.modules, "a plugin was imported with the registry"
+        print("reuses" in reg.SIMULATORS, "xval_demo_plugin" in sys.modules)
+        try:
+            reg.get_simulator("broken").load()
+        except reg.SimulatorUnavailable as exc:
+            print("unavailable:", exc)
+        print(reg.available("reuses"))
+    """)
+    proc = _run(plugin_path, "-c", code)
+    assert proc.returncode == 0, proc.stderr
+    lines = proc.stdout.splitlines()
+    assert lines[0] == "True True"
+    assert lines[1].startswith("unavailable: simulator plugin 'broken' (xval_demo_plugin:Broken) cannot be loaded: "
+                               "TypeError:") and "not a unicycle_xval.core.plant.Plant subclass" in lines[1]
+    assert lines[2] == "None" and len(lines) == 3
+
+
 def test_the_plugin_row_comes_from_the_class(plugin_path):
     code = textwrap.dedent("""
-        from unicycle_xval.simulators import SIMULATORS
+        from unicycle_xval.core.simulators import SIMULATORS
         s = SIMULATORS["demo"]
         print(s.target, sorted(s.tags), s.description, s.tolerance["reason"])
     """)

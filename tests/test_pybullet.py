@@ -20,15 +20,15 @@ import numpy as np
 import pybullet as pb
 import pytest
 
-from unicycle_xval.dynamics import AnalyticModel
+from unicycle_xval.core.dynamics import AnalyticModel
 from unicycle_xval import model_file
 from unicycle_xval.engines.planar import JOINTS, rolling_jacobian
 from unicycle_xval.engines.pybullet import PybulletPlant
-from unicycle_xval.urdf import LINKS, urdf_text
+from unicycle_xval.engines.urdf import LINKS, urdf_text
 
 URDF_PATH = model_file("unicycle.urdf")
-from unicycle_xval.params import DEFAULT
-from unicycle_xval.simulators import make_plant
+from unicycle_xval.core.params import DEFAULT
+from unicycle_xval.core.simulators import make_plant
 
 #: A parameter set far from Table 1 in every plant value, at another control rate (5 engine steps per interval).
 CUSTOM = DEFAULT.replace(
@@ -376,7 +376,7 @@ def test_contact_friction_restitution_rolling_and_spinning(plant):
     # The traction the reference needs, |F_x| / F_z at the contact along each free-wheel scenario (from the
     # analytic model's accelerations): the Coulomb bound must exceed it with a factor 2 margin.
     from conftest import run_cached
-    from unicycle_xval.scenarios import SCENARIOS
+    from unicycle_xval.core.scenarios import SCENARIOS
     worst = 0.0
     for sc in (s for s in SCENARIOS.values() if not s.clamped):
         ref = run_cached("lagrange", sc.name)

@@ -11,12 +11,13 @@ import numpy as np
 import pybullet as pb
 import pytest
 
-from unicycle_xval.engines.pybullet import BULLET_LATERAL_FRICTION, PybulletPlant
+from unicycle_xval.engines.bullet import BULLET_LATERAL_FRICTION
+from unicycle_xval.engines.pybullet import PybulletPlant
 from unicycle_xval.engines.planar import JOINTS
-from unicycle_xval.pairs import run_simulator
-from unicycle_xval.params import DEFAULT
-from unicycle_xval.scenarios import get_scenario
-from unicycle_xval.simulators import make_plant
+from unicycle_xval.judge.pairs import run_simulator
+from unicycle_xval.core.params import DEFAULT
+from unicycle_xval.core.scenarios import get_scenario
+from unicycle_xval.core.simulators import make_plant
 
 #: Friction and gravity off: nothing should change any velocity of a coasting plant.
 COASTING = DEFAULT.replace(plant={"g": 0.0, "mu_phi": 0.0, "mu_theta": 0.0})

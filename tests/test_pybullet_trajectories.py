@@ -1,6 +1,6 @@
 """PyBullet trajectories: on the ground on every ideal-plant scenario, first-order convergence in the step, the
 parameters in use, and the cylinder ablation (flagged, with slip named in its diagnosis). Its errors against
-``lagrange`` are held to its measured figures by tests/test_accuracy.py (one source)."""
+``lagrange`` are held to its measured figures by tests/test_conformance.py (one source)."""
 
 from __future__ import annotations
 
@@ -11,11 +11,11 @@ import numpy as np
 import pytest
 
 from conftest import run_cached
-from unicycle_xval.dynamics import AnalyticModel
-from unicycle_xval.loop import simulate
-from unicycle_xval.params import DEFAULT
-from unicycle_xval.scenarios import SCENARIOS, get_scenario
-from unicycle_xval.simulators import make_plant
+from unicycle_xval.core.dynamics import AnalyticModel
+from unicycle_xval.core.loop import simulate
+from unicycle_xval.core.params import DEFAULT
+from unicycle_xval.core.scenarios import SCENARIOS, get_scenario
+from unicycle_xval.core.simulators import make_plant
 
 #: the scenarios of the ideal plant (the others vary the parameters: hub friction, IMU, a slipping tyre)
 IDEAL = {name: sc for name, sc in SCENARIOS.items() if not sc.variant}
@@ -74,7 +74,7 @@ def test_parameters_in_use_rebuild_the_model(scenario):
     """A non-Table-1 parameter set (every plant value and the control rate changed) is simulated as given."""
     from test_pybullet import CUSTOM
 
-    from unicycle_xval.compare import compare
+    from unicycle_xval.judge.compare import compare
 
     (r,) = compare([scenario], ["pybullet"], params=CUSTOM).results  # judged under the bar derived in the run
     traj, ref = r.trajectory, run_cached("lagrange", scenario, CUSTOM)

@@ -11,12 +11,12 @@ import numpy as np
 import pymunk
 import pytest
 
-from unicycle_xval.dynamics import AnalyticModel
+from unicycle_xval.core.dynamics import AnalyticModel
 from unicycle_xval.engines.pymunk import PymunkPlant, from_pymunk, to_pymunk
-from unicycle_xval.loop import simulate
-from unicycle_xval.params import DEFAULT, Params, load_params
-from unicycle_xval.scenarios import Scenario
-from unicycle_xval.simulators import make_plant
+from unicycle_xval.core.loop import simulate
+from unicycle_xval.core.params import DEFAULT, Params, load_params
+from unicycle_xval.core.scenarios import Scenario
+from unicycle_xval.core.simulators import make_plant
 
 #: a parameter file with every plant value and the control rate moved off Table 1 / Table 3
 NON_DEFAULT_TOML = """\

@@ -12,9 +12,9 @@ import pymunk
 import pytest
 
 from unicycle_xval.engines.pymunk import PymunkPlant
-from unicycle_xval.pairs import run_simulator
-from unicycle_xval.params import DEFAULT
-from unicycle_xval.scenarios import get_scenario
+from unicycle_xval.judge.pairs import run_simulator
+from unicycle_xval.core.params import DEFAULT
+from unicycle_xval.core.scenarios import get_scenario
 
 NAMES = [d.name for d in PymunkPlant.HIDDEN_DEFAULTS]
 #: what a new Pymunk space, joint and shape hold (the installed version's own defaults)
@@ -109,7 +109,7 @@ def test_hinge_error_bias_restored_lets_the_hinge_drift_further():
 def test_iterations_restored_miss_a_cold_start():
     """Its effect: the first step from a state set afresh (the solver cold) is further from lagrange's with 10
     passes than with 50."""
-    from unicycle_xval.simulators import make_plant
+    from unicycle_xval.core.simulators import make_plant
     ref = make_plant("lagrange", DEFAULT)
     state = np.array([0.0, 0.4, 1.0, -2.0])
     errs = {}

@@ -1,25 +1,20 @@
 """``pymunk`` on whole runs: on the ground and hinged on every ideal-plant scenario, other parameters, convergence,
-the CLI. Its errors against ``lagrange`` are held to its measured figures by tests/test_accuracy.py (one source)."""
+the CLI. Its errors against ``lagrange`` are held to its measured figures by tests/test_conformance.py (one source)."""
 
 from __future__ import annotations
 
-import csv
 import dataclasses
-import json
 import math
-import subprocess
-import sys
 from pathlib import Path
 
 import numpy as np
 import pytest
 
 from unicycle_xval.engines.pymunk import PymunkPlant
-from unicycle_xval.loop import simulate
-from unicycle_xval.params import DEFAULT
-from unicycle_xval.scenarios import SCENARIOS, Scenario
-from unicycle_xval.simulators import make_plant
-from unicycle_xval.trajectory import CSV_HEADER
+from unicycle_xval.core.loop import simulate
+from unicycle_xval.core.params import DEFAULT
+from unicycle_xval.core.scenarios import SCENARIOS, Scenario
+from unicycle_xval.core.simulators import make_plant
 
 REPO = Path(__file__).resolve().parents[1]
 #: the scenarios of the ideal plant (the others vary the parameters: hub friction, IMU, a slipping tyre)
@@ -49,7 +44,7 @@ def test_agrees_with_lagrange_not_with_the_published_model(run):
 def test_agrees_with_lagrange_under_other_parameters():
     """Every plant value and the control rate moved off the defaults; motor actuation, 2 s; judged as a comparison
     judges it, under the bar derived in the run from both sides' own step-refinement estimates."""
-    from unicycle_xval.compare import compare
+    from unicycle_xval.judge.compare import compare
 
     params = DEFAULT.replace(plant={"rw": 0.25, "rf": 0.35, "mw": 8.0, "mf": 20.0, "If": 0.5, "Iw": 0.2,
                                     "mu_phi": 2.0, "mu_theta": 0.05, "g": 9.7},
@@ -72,25 +67,3 @@ def test_error_shrinks_at_first_order_with_the_substep(scenario):
         errors.append(float(np.max(np.abs(sim.phi - ref.phi))))
     orders = [math.log2(a / b) for a, b in zip(errors, errors[1:])]
     assert all(0.85 <= q <= 1.15 for q in orders), f"errors {errors} rad, orders {orders}"
-
-
-def test_compare_script_writes_every_scenario(tmp_path):
-    """``scripts/compare.py --simulator pymunk`` writes a trajectory and a summary entry for every scenario."""
-    out = tmp_path / "report"
-    proc = subprocess.run([sys.executable, str(REPO / "scripts" / "compare.py"), "--simulator", "pymunk",
-                           "--out", str(out), "--quiet"], capture_output=True, text=True, timeout=300)
-    assert proc.returncode == 0, proc.stdout + proc.stderr
-    n = round(5.0 * DEFAULT.controller.rate_hz)
-    for scenario in SCENARIOS:
-        path = out / "trajectories" / scenario / "pymunk.csv"
-        with path.open(encoding="utf-8") as fh:
-            rows = list(csv.reader(fh))
-        assert ",".join(rows[0]) == CSV_HEADER and len(rows) == n + 2
-    summary = json.loads((out / "summary.json").read_text(encoding="utf-8"))
-    entries = {e["scenario"]: e for e in summary["results"] if e["simulator"] == "pymunk"}
-    assert set(entries) == set(SCENARIOS)
-    for entry in entries.values():  # agree, but where the scenario means it to slip (fig8-traction-limit)
-        assert entry["verdict"] == entry["expected_verdict"], entry
-        if entry["verdict"] == "agree":
-            bar = entry["bars"]["max_abs_phi_err_deg"]["bound"]
-            assert math.degrees(entry["metrics"]["max_abs_phi_err_rad"]) <= bar

@@ -1,5 +1,5 @@
-"""The pytest plugin (:mod:`unicycle_xval.pytest_plugin`) and the conformance module a user's project runs on its
-own model: ``pytest --pyargs unicycle_xval.conformance --xval-mjcf my.xml``, in a subprocess, as a user would."""
+"""The pytest plugin (:mod:`unicycle_xval.integrations.pytest_plugin`) and the conformance module a user's project runs on its
+own model: ``pytest --pyargs unicycle_xval.integrations.conformance --xval-mjcf my.xml``, in a subprocess, as a user would."""
 
 from __future__ import annotations
 
@@ -15,7 +15,7 @@ import pytest
 
 from unicycle_xval import model_file
 
-PLUGIN = "unicycle_xval.pytest_plugin"
+PLUGIN = "unicycle_xval.integrations.pytest_plugin"
 #: short runs: one free-wheel scenario (the wheel's mass matters) and one on the clamped rig (it does not)
 QUICK = ["--xval-duration", "1", "--xval-scenario", "fig8-closed-loop", "--xval-scenario", "fig14-clamped-30deg"]
 
@@ -47,7 +47,7 @@ def _copy(tmp_path: Path, name: str, edit=None) -> Path:
 
 def test_an_intact_copy_of_the_model_passes(tmp_path):
     mjcf = _copy(tmp_path, "my_unicycle.xml")
-    out = run_pytest("--pyargs", "unicycle_xval.conformance", "--xval-mjcf", str(mjcf), *QUICK, "-v", cwd=tmp_path)
+    out = run_pytest("--pyargs", "unicycle_xval.integrations.conformance", "--xval-mjcf", str(mjcf), *QUICK, "-v", cwd=tmp_path)
     assert out.returncode == 0, out.stdout + out.stderr
     for sim in ("mujoco", "mujoco-contact"):
         for sc in ("fig8-closed-loop", "fig14-clamped-30deg"):
@@ -62,7 +62,7 @@ def test_a_heavier_wheel_fails_and_names_the_term(tmp_path):
     M[theta,theta] named; on the clamped rig the wheel does not move, so those pairs still pass."""
     wheel = '<inertial pos="0 0 0" mass="7" '
     mjcf = _copy(tmp_path, "heavy_wheel.xml", lambda t: t.replace(wheel, wheel.replace('"7"', '"7.35"')))
-    out = run_pytest("--pyargs", "unicycle_xval.conformance", "--xval-mjcf", str(mjcf), *QUICK, "-v", cwd=tmp_path)
+    out = run_pytest("--pyargs", "unicycle_xval.integrations.conformance", "--xval-mjcf", str(mjcf), *QUICK, "-v", cwd=tmp_path)
     assert out.returncode == 1, out.stdout + out.stderr
     assert "2 failed, 2 passed" in out.stdout
     for sim in ("mujoco", "mujoco-contact"):
@@ -76,11 +76,11 @@ def test_a_heavier_wheel_fails_and_names_the_term(tmp_path):
 
 
 def test_bad_options_are_usage_errors_naming_the_option(tmp_path):
-    out = run_pytest("--pyargs", "unicycle_xval.conformance", "--xval-simulator", "nope", cwd=tmp_path)
+    out = run_pytest("--pyargs", "unicycle_xval.integrations.conformance", "--xval-simulator", "nope", cwd=tmp_path)
     assert out.returncode == 4, out.stdout + out.stderr
     assert "--xval-simulator: unknown simulator 'nope' (expected one of: paper, lagrange, " in out.stderr
     missing = tmp_path / "none.xml"
-    out = run_pytest("--pyargs", "unicycle_xval.conformance", "--xval-mjcf", str(missing), cwd=tmp_path)
+    out = run_pytest("--pyargs", "unicycle_xval.integrations.conformance", "--xval-mjcf", str(missing), cwd=tmp_path)
     assert out.returncode == 4 and f"--xval-mjcf {missing}: model file not found" in out.stderr, out.stderr
 
 
@@ -110,11 +110,11 @@ def test_the_fixtures_write_ones_own_checks(tmp_path):
 
 
 def test_the_entry_point_names_the_plugin():
-    """``[project.entry-points.pytest11] unicycle_xval = "unicycle_xval.pytest_plugin"`` in pyproject.toml; under
+    """``[project.entry-points.pytest11] unicycle_xval = "unicycle_xval.integrations.pytest_plugin"`` in pyproject.toml; under
     CI (a fresh ``pip install -e .``) it must be installed."""
     ep = _entry_point()
     if ep is None:
         if os.environ.get("CI"):
-            pytest.fail("the pytest11 entry point of unicycle_xval.pytest_plugin is not installed (under CI)")
+            pytest.fail("the pytest11 entry point of unicycle_xval.integrations.pytest_plugin is not installed (under CI)")
         pytest.skip("the pytest11 entry point is not installed yet (pyproject.toml, then pip install -e .)")
     assert ep.name == "unicycle_xval" and ep.load().__name__ == PLUGIN

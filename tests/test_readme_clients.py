@@ -15,11 +15,11 @@ from pathlib import Path
 import pytest
 
 from unicycle_xval import model_file
-from unicycle_xval.pytest_plugin import require
+from unicycle_xval.integrations.pytest_plugin import require
 
 ROOT = Path(__file__).resolve().parents[1]
 DOC = ROOT / "docs" / "clients.md"
-PLUGIN = "unicycle_xval.pytest_plugin"
+PLUGIN = "unicycle_xval.integrations.pytest_plugin"
 _BLOCK = re.compile(r"<!-- example: ([\w.-]+) -->\s*```python\n(.*?)```\s*<!-- /example -->", re.DOTALL)
 
 
@@ -50,9 +50,10 @@ def _egl_or_skip() -> dict[str, str]:
     env = {**os.environ, "MUJOCO_GL": "egl"}
     probe = subprocess.run([sys.executable, "-c", "from mujoco.egl import GLContext; GLContext(8, 8).make_current()"],
                            capture_output=True, text=True, timeout=120, env=env, check=False)
-    if probe.returncode != 0:
-        pytest.skip("no EGL OpenGL context on this machine (MUJOCO_GL=egl needs libEGL, e.g. Mesa's): "
-                    + (probe.stderr.strip().splitlines() or ["?"])[-1])
+    from conftest import require_that
+
+    require_that(probe.returncode == 0, what="an EGL OpenGL context (MUJOCO_GL=egl needs libEGL, e.g. Mesa's): "
+                 + (probe.stderr.strip().splitlines() or ["?"])[-1])
     return env
 
 

@@ -12,14 +12,14 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from unicycle_xval.compare import compare
-from unicycle_xval.dynamics import AnalyticModel
+from unicycle_xval.judge.compare import compare
+from unicycle_xval.core.dynamics import AnalyticModel
 from unicycle_xval.engines.analytic import AnalyticPlant
-from unicycle_xval.loop import SimulationFailed, simulate
-from unicycle_xval.params import DEFAULT, from_mapping
-from unicycle_xval.scenarios import SCENARIOS
-from unicycle_xval.simulators import SIMULATORS, make_plant
-from unicycle_xval.trajectory import Trajectory
+from unicycle_xval.core.loop import SimulationFailed, simulate
+from unicycle_xval.core.params import DEFAULT, from_mapping
+from unicycle_xval.core.scenarios import SCENARIOS
+from unicycle_xval.core.simulators import SIMULATORS, make_plant
+from unicycle_xval.core.trajectory import Trajectory
 
 SHORT = dataclasses.replace(SCENARIOS["fig8-closed-loop-motor"], duration_s=0.3)
 
@@ -112,7 +112,8 @@ def test_the_pipeline_completes_with_finite_results_or_fails_clearly(plant, kp, 
         assert "fastest time scale" in str(exc)
         return
     (result,) = comparison.results
-    assert result.verdict in ("agree", "flagged", "failed")
+    # a flagged or failed verdict always says why
+    assert result.verdict == "agree" or result.causes, (result.verdict, result.diagnosis)
     if result.verdict == "failed":  # diverged (with where and when), or refused as too fast for the reference
         assert "at t = " in result.diagnosis or "fastest time scale" in result.diagnosis
     else:

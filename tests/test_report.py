@@ -1,4 +1,4 @@
-"""The report (unicycle_xval.report): report.html is self-contained and well-formed, and the fixes a new user asked
+"""The report (unicycle_xval.report.build): report.html is self-contained and well-formed, and the fixes a new user asked
 for hold: the pairs' bars on the error plots, (known) and UNEXPECTED cells in different colours, one unit per
 quantity, exact zeros said as such, each known discrepancy explained once, and the provenance at the top."""
 
@@ -16,10 +16,10 @@ import numpy as np
 import pytest
 from lxml import etree
 
-from unicycle_xval import report
-from unicycle_xval.compare import compare
-from unicycle_xval.outputs import write_outputs
-from unicycle_xval.params import DEFAULT
+from unicycle_xval.report import build, document, plots, provenance
+from unicycle_xval.judge.compare import compare
+from unicycle_xval.report.outputs import write_outputs
+from unicycle_xval.core.params import DEFAULT
 
 SCRIPT = Path(__file__).resolve().parents[1] / "scripts" / "compare.py"
 
@@ -65,7 +65,7 @@ def test_known_and_unexpected_cells_have_different_colours(comparison, tmp_path)
     unexpected = dataclasses.replace(comparison.results[1], expected="flagged", lenient=False)  # lagrange: agrees
     changed = dataclasses.replace(comparison, results=[comparison.results[0], unexpected, *comparison.results[2:]])
     assert not unexpected.as_expected and comparison.results[0].verdict == "flagged"
-    report.write_report(changed, tmp_path)
+    build.write_report(changed, tmp_path)
     doc = _parse(tmp_path / "report.html")
     known = _cells(doc, "(known)")[0]
     (odd,) = _cells(doc, "UNEXPECTED")
@@ -94,10 +94,10 @@ def test_an_exact_zero_is_said_to_be_exact(comparison, written):
     assert hold.count("exactly 0") == 2  # paper and lagrange hold the frame exactly where the reference does
     ref = comparison.references["fig9-unpowered-hold"]
     sometimes = np.where(np.arange(len(ref)) % 2 == 1, 1e-3, 0.0)
-    exact, gaps = report.zero_errors({"paper": ref.phi - ref.phi, "other": sometimes, "never": sometimes + 1e-9})
+    exact, gaps = plots.zero_errors({"paper": ref.phi - ref.phi, "other": sometimes, "never": sometimes + 1e-9})
     assert exact == ["paper"] and gaps == ["other"]
     even = sometimes[: len(sometimes) // 2 * 2]
-    assert report.zero_errors({"other": even}, step=2) == ([], [])  # the plotted envelope has no zero
+    assert plots.zero_errors({"other": even}, step=2) == ([], [])  # the plotted envelope has no zero
 
 
 def test_the_error_plots_draw_each_pairs_bar(comparison, tmp_path, monkeypatch):
@@ -112,7 +112,7 @@ def test_the_error_plots_draw_each_pairs_bar(comparison, tmp_path, monkeypatch):
 
     monkeypatch.setattr(Axes, "axhline", spy)
     results = [r for r in comparison.results if r.scenario == "small-angle-5deg"]
-    report._plots(comparison, "small-angle-5deg", results, tmp_path)
+    plots._plots(comparison, "small-angle-5deg", results, tmp_path)
     paper = next(r for r in results if r.simulator == "paper")
     assert paper.bars["max_abs_phi_err_deg"].bound in drawn  # deg
     assert paper.bars["max_abs_x_err_m"].bound * 1e3 in drawn  # mm, as the axis and the tables
@@ -152,18 +152,18 @@ def test_the_provenance_is_at_the_top_with_the_files_sha256(tmp_path):
 
 
 def test_without_git_the_provenance_says_so(monkeypatch):
-    report.git_revision.cache_clear()
+    provenance.git_revision.cache_clear()
     monkeypatch.setenv("PATH", "/nonexistent")
     try:
-        assert report.git_revision() is None
-        rows = report.Provenance().blocks()[0].rows
+        assert provenance.git_revision() is None
+        rows = provenance.Provenance().blocks()[0].rows
         assert ["git commit", "not a git checkout (or no git)"] in rows
     finally:
-        report.git_revision.cache_clear()
+        provenance.git_revision.cache_clear()
 
 
 def test_numbers_are_never_broken_across_lines():
-    html = report.to_html([report.Text("from -0.09 to 1.8e-08 mm"),
-                           report.Table(["a"], [["7.9e-05°"]], numeric=(0,))], title="t")
+    html = document.to_html([document.Text("from -0.09 to 1.8e-08 mm"),
+                           document.Table(["a"], [["7.9e-05°"]], numeric=(0,))], title="t")
     assert '<span class="n">-0.09</span>' in html and '<span class="n">1.8e-08</span>' in html
     assert '<td class="num">' in html and "td.num,.n{white-space:nowrap}" in html

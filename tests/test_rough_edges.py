@@ -1,4 +1,4 @@
-"""The rough edges a new user hit, each through the public command line (README, "Bad input")."""
+"""The rough edges a new user hit, each through the public command line (docs/cli.md, "Bad input")."""
 
 from __future__ import annotations
 
@@ -18,7 +18,10 @@ SCRIPT = ROOT / "scripts" / "compare.py"
 
 
 def _run(*args: str) -> subprocess.CompletedProcess:
-    return subprocess.run([sys.executable, str(SCRIPT), *args], capture_output=True, text=True, timeout=600)
+    """The command line, in one process (``--jobs 1``: no worker to start for these small runs; a test's own
+    ``--jobs`` comes after it and wins)."""
+    return subprocess.run([sys.executable, str(SCRIPT), "--jobs", "1", *args], capture_output=True, text=True,
+                          timeout=600)
 
 
 def test_a_parameter_file_from_a_windows_editor_is_read(tmp_path):

@@ -7,7 +7,7 @@ import math
 import numpy as np
 import pytest
 
-from unicycle_xval.scenarios import SCENARIOS, get_scenario
+from unicycle_xval.core.scenarios import SCENARIOS, get_scenario
 
 ANALYTIC = ["paper", "lagrange"]
 

@@ -1,5 +1,6 @@
-"""The codebase's structure: no import cycles in the package, every module importable on its own, and no
-simulator list kept anywhere but the registry."""
+"""The codebase's structure: the layers of the package (a sub-package imports only those below it), no import
+cycles, no module over 500 lines, every module importable on its own, and no simulator list kept anywhere but the
+registry."""
 
 from __future__ import annotations
 
@@ -98,6 +99,73 @@ def _cycle(graph: dict[str, set[str]]) -> list[str] | None:
     return None
 
 
+#: The sub-packages from the bottom layer up: a module may import its own layer and those before it, never one
+#: after it (the package root holds the version and re-exports ``core``'s model files).
+LAYERS = ("core", "engines", "judge", "analysis", "report", "studies", "integrations", "cli")
+MAX_LINES = 500
+
+
+def _layer(module: str) -> int | None:
+    parts = module.split(".")
+    return LAYERS.index(parts[1]) if len(parts) > 1 and parts[1] in LAYERS else None
+
+
+def _layer_violations(graph: dict[str, set[str]]) -> list[str]:
+    out = []
+    for module, targets in sorted(graph.items()):
+        here = _layer(module)
+        for target in sorted(targets):
+            there = _layer(target)
+            if module == "unicycle_xval" and there not in (None, 0):
+                out.append(f"{module} -> {target} (the package root may import only core)")
+            elif here is not None and there is not None and there > here:
+                out.append(f"{module} ({LAYERS[here]}) -> {target} ({LAYERS[there]})")
+    return out
+
+
+def test_every_module_lives_in_a_layer():
+    loose = [m for m in _modules() if m not in ("unicycle_xval", "unicycle_xval.__main__", "unicycle_xval.models")
+             and _layer(m) is None]
+    assert loose == [], f"modules outside the layers {LAYERS}: {loose}"
+
+
+def test_a_layer_imports_only_the_layers_below_it():
+    assert _layer_violations(_graph()) == []
+
+
+def test_the_layer_check_finds_an_upward_import():
+    graph = {"unicycle_xval.core.loop": {"unicycle_xval.judge.metrics"}, "unicycle_xval.judge.pairs": {
+        "unicycle_xval.core.loop"}, "unicycle_xval": {"unicycle_xval.cli"}}
+    assert _layer_violations(graph) == [
+        "unicycle_xval -> unicycle_xval.cli (the package root may import only core)",
+        "unicycle_xval.core.loop (core) -> unicycle_xval.judge.metrics (judge)"]
+    assert "unicycle_xval.core.loop" in _graph()["unicycle_xval.judge.pairs"]  # the real graph has the edges
+
+
+@pytest.mark.parametrize("layer", LAYERS)
+def test_each_layer_says_what_it_holds_and_what_it_may_import(layer):
+    doc = ast.get_docstring(ast.parse((PACKAGE / layer / "__init__.py").read_text(encoding="utf-8"))) or ""
+    assert len(doc) > 80, f"unicycle_xval.{layer} has no docstring saying what it holds"
+    if layer not in ("core", "cli"):
+        assert "import" in doc, f"unicycle_xval.{layer}'s docstring does not say what it may import"
+
+
+def test_no_module_is_over_500_lines():
+    long = {str(p.relative_to(PACKAGE)): n for p in PACKAGE.rglob("*.py")
+            if (n := len(p.read_text(encoding="utf-8").splitlines())) > MAX_LINES}
+    assert long == {}
+
+
+def test_every_sub_package_is_installed():
+    """pyproject.toml lists the packages setuptools installs: a sub-package missing there is missing from a wheel
+    (and from a non-editable install) while every test of the source tree passes."""
+    import tomllib
+
+    listed = set(tomllib.loads((PACKAGE.parent.parent / "pyproject.toml").read_text())["tool"]["setuptools"]["packages"])
+    found = {".".join(p.parent.relative_to(PACKAGE.parent).parts) for p in PACKAGE.rglob("__init__.py")}
+    assert found <= listed, sorted(found - listed)
+
+
 def test_the_package_has_no_import_cycle():
     cycle = _cycle(_graph())
     assert cycle is None, "import cycle: " + " -> ".join(cycle)
@@ -108,12 +176,12 @@ def test_the_cycle_check_finds_a_cycle():
     assert _cycle({"a": {"b"}, "b": {"c"}, "c": {"a"}}) == ["a", "b", "c", "a"]
     assert _cycle({"a": {"b"}, "b": {"c"}, "c": set()}) is None
     graph = _graph()
-    assert "unicycle_xval.metrics" in graph["unicycle_xval.pairs"]  # the edges are really read
-    assert "unicycle_xval.report" in graph["unicycle_xval.outputs"]
+    assert "unicycle_xval.judge.metrics" in graph["unicycle_xval.judge.pairs"]  # the edges are really read
+    assert "unicycle_xval.report.build" in graph["unicycle_xval.report.outputs"]
 
 
-@pytest.mark.parametrize("module", ["unicycle_xval.report", "unicycle_xval.outputs", "unicycle_xval.diagnose",
-                                    "unicycle_xval.compare", "unicycle_xval.cli.sweep"])
+@pytest.mark.parametrize("module", ["unicycle_xval.report.build", "unicycle_xval.report.outputs", "unicycle_xval.judge.diagnose",
+                                    "unicycle_xval.judge.compare", "unicycle_xval.cli.sweep"])
 def test_a_module_imports_first_in_a_fresh_interpreter(module):
     """The modules that once stood in a cycle import on their own, first thing."""
     proc = subprocess.run([sys.executable, "-c", f"import {module}"], capture_output=True, text=True, timeout=120)

@@ -1,4 +1,4 @@
-"""The Section 7.2 study (unicycle_xval.study): its counting and stability rules on hand-made series, the delay at
+"""The Section 7.2 study (unicycle_xval.studies.study): its counting and stability rules on hand-made series, the delay at
 which the reference's loop loses stability against the linearisation's delay margin (an independent computation),
 and the section it writes."""
 
@@ -7,9 +7,9 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from unicycle_xval import study
-from unicycle_xval.params import DEFAULT
-from unicycle_xval.trajectory import Trajectory
+from unicycle_xval.studies import study
+from unicycle_xval.core.params import DEFAULT
+from unicycle_xval.core.trajectory import Trajectory
 
 
 def test_oscillations_count_sign_changes_beyond_the_hysteresis_band():

@@ -10,8 +10,8 @@ from pathlib import Path
 
 import pytest
 
-from unicycle_xval.params import DEFAULT, ParameterError
-from unicycle_xval.sweep import SweepConfig, grid, random_sample, run_sweep
+from unicycle_xval.core.params import DEFAULT, ParameterError
+from unicycle_xval.studies.sweep import SweepConfig, grid, random_sample, run_sweep
 
 CONFIG = SweepConfig(("paper", "mujoco"), duration_s=0.4, params=DEFAULT)
 POINTS = grid([-50.0, 10.0, 35.0], Kp=[150.0, 800.0])
@@ -65,7 +65,7 @@ def test_dask_cluster_gives_identical_rows(serial_rows):
 
 
 def test_a_real_dask_cluster_of_separate_processes_gives_identical_rows(serial_rows, tmp_path):
-    """`dask scheduler` and two `dask worker` processes started as a user would (README, "Sweeps"), then
+    """`dask scheduler` and two `dask worker` processes started as a user would (docs/analyses.md, "Sweeps"), then
     `sweep.py --executor dask --scheduler tcp://...`: the rows equal the serial ones."""
     import json
     import os
@@ -136,7 +136,7 @@ def test_sweep_bad_input(tmp_path, args, message):
 def test_a_cached_plant_is_never_reused_for_other_model_parameters():
     """The per-worker plant cache is keyed on everything but the gains: a torque-range sweep must give the same
     rows whether the points run in a warm worker or each in a fresh one."""
-    from unicycle_xval import sweep
+    from unicycle_xval.studies import sweep
 
     config = SweepConfig(("mujoco",), scenario="fig8-closed-loop-motor", duration_s=0.3, params=DEFAULT)
     points = grid([30.0], tau_full_scale=[30.0, 60.0])

@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from unicycle_xval.trajectory import CSV_HEADER, Trajectory
+from unicycle_xval.core.trajectory import CSV_HEADER, Trajectory
 
 
 def test_csv_header_is_the_contract(run, tmp_path):

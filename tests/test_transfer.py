@@ -16,13 +16,15 @@ from pathlib import Path
 
 import pytest
 
-from unicycle_xval.compare import compare
-from unicycle_xval.params import load_params
-from unicycle_xval.scenarios import SCENARIOS
-from unicycle_xval.simulators import SIMULATORS
+from unicycle_xval.judge.compare import compare
+from unicycle_xval.core.params import load_params
+from unicycle_xval.core.scenarios import SCENARIOS
+from unicycle_xval.core.simulators import SIMULATORS
 
 EXAMPLES = Path(__file__).resolve().parents[1] / "examples"
 UNICYCLES = ("light", "heavy", "high-com")
+#: independent tests: spread over the cores one by one (tests/conftest.py)
+SPREAD = True
 SCENARIO_NAMES = ("fig7-open-loop", "fig8-closed-loop-motor", "fig14-clamped-30deg", "small-angle-5deg")
 
 

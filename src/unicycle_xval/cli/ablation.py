@@ -1,5 +1,5 @@
 """``unicycle-xval ablation`` (``scripts/ablation.py``): what each engine's hidden defaults cost, each restored
-alone on every ideal-plant scenario (:mod:`unicycle_xval.ablation`)."""
+alone on every ideal-plant scenario (:mod:`unicycle_xval.studies.ablation`)."""
 
 from __future__ import annotations
 
@@ -8,13 +8,13 @@ import sys
 from pathlib import Path
 from typing import Sequence
 
-from .. import atomic
-from ..ablation import IDEAL, hidden_defaults
-from ..ablation import run as run_ablation
-from ..params import ParameterError, load_params
-from ..report import to_html, to_markdown
-from ..scenarios import SCENARIOS
-from ..simulators import SIMULATORS, available
+from ..core import atomic
+from ..studies.ablation import IDEAL, hidden_defaults
+from ..studies.ablation import run as run_ablation
+from ..core.params import ParameterError, load_params
+from ..report.document import to_html, to_markdown
+from ..core.scenarios import SCENARIOS
+from ..core.simulators import SIMULATORS, available
 from .common import BadInput, Parser, Progress, check_names, jobs_or_default, sigterm_as_interrupt, with_duration
 
 DESCRIPTION = """From the suite's tuned setup, restore each engine's hidden defaults one at a time (the settings the

@@ -4,7 +4,8 @@ from __future__ import annotations
 
 import argparse
 from pathlib import Path
-from typing import Sequence
+
+from ..judge.config import ConfigError, check_names, positive_duration, with_duration  # noqa: F401 (re-exported)
 
 #: The exit codes of every command, for the end of each ``--help``.
 EXIT_CODES = """exit codes:
@@ -14,8 +15,9 @@ EXIT_CODES = """exit codes:
   130  interrupted (Ctrl-C or SIGTERM): the previous output is left as it was"""
 
 
-class BadInput(Exception):
-    """Bad command-line input: reported as one line, exit code 2."""
+#: Bad command-line input: reported as one line, exit code 2 (the library's :class:`~unicycle_xval.judge.config.ConfigError`,
+#: so that what the library refuses and what the command line refuses are one kind of error).
+BadInput = ConfigError
 
 
 class Parser(argparse.ArgumentParser):
@@ -29,23 +31,6 @@ class Parser(argparse.ArgumentParser):
 
     def error(self, message: str) -> None:  # one line, no usage dump
         raise BadInput(message)
-
-
-def check_names(kind: str, names: Sequence[str], valid: Sequence[str], *, flag: str | None = None) -> list[str]:
-    """``names`` without repeats, in order; :class:`BadInput` naming the flag for one that is not ``valid``."""
-    for name in names:
-        if name not in valid:
-            raise BadInput(f"--{flag or kind}: unknown {kind} {name!r} (expected one of: {', '.join(valid)})")
-    return list(dict.fromkeys(names))
-
-
-def positive_duration(flag: str, value: float | None) -> float | None:
-    """``value`` if it is None or a finite number of seconds > 0; :class:`BadInput` otherwise."""
-    import math
-
-    if value is not None and not (math.isfinite(value) and value > 0):
-        raise BadInput(f"{flag}: must be a finite number of seconds > 0, got {value!r}")
-    return value
 
 
 def default_jobs() -> int:
@@ -64,22 +49,6 @@ def jobs_or_default(jobs: int | None) -> int:
     if jobs < 1:
         raise BadInput(f"--jobs: must be a whole number >= 1, got {jobs}")
     return jobs
-
-
-def with_duration(scenarios: Sequence, duration: float | None, rate_hz: float) -> list:
-    """The scenarios, each run for ``--duration`` [s] when it is given; :class:`BadInput` when that is not a finite
-    number of seconds > 0, or a duration is not a whole number of control intervals at ``rate_hz``."""
-    import dataclasses
-
-    out = list(scenarios)
-    if positive_duration("--duration", duration) is not None:
-        out = [dataclasses.replace(s, duration_s=duration) for s in out]
-    for s in out:
-        try:
-            s.samples(rate_hz)
-        except ValueError as exc:
-            raise BadInput(f"--duration: {exc}") from None
-    return out
 
 
 class Progress:

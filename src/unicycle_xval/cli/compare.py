@@ -9,25 +9,24 @@ from __future__ import annotations
 
 import argparse
 import contextlib
-import dataclasses
 import math
-from dataclasses import dataclass
 import sys
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Iterator, Sequence
 
-from ..compare import compare, memory_needed
-from ..controller import unsuitable
-from ..loop import SimulationFailed
-from ..outputs import OutputError, preflight, write_outputs
-from ..params import ParameterError, Params, load_params
-from ..results import Comparison
-from ..scenarios import SCENARIOS, Scenario
-from ..modelcard import ModelCard
-from ..simulators import (MODEL_FILE_OPTION, SIMULATORS, SimulatorUnavailable, available, get_simulator,
-                          make_plant, model_file_flags)
-from ..tolerances import ToleranceError, load_tolerances
-from .common import BadInput, Parser, Progress, check_names, jobs_or_default, sigterm_as_interrupt, with_duration
+from ..core.formats import FORMATS
+from ..core.loop import SimulationFailed
+from ..core.modelcard import ModelCard
+from ..core.params import ParameterError, Params, load_params
+from ..core.scenarios import SCENARIOS
+from ..core.simulators import SIMULATORS, available, model_file_flags
+from ..judge.compare import compare, memory_needed
+from ..judge.config import configure
+from ..judge.results import Comparison
+from ..judge.tolerances import ToleranceError, load_tolerances
+from ..report.outputs import OutputError, preflight, write_outputs
+from .common import BadInput, Parser, Progress, check_names, jobs_or_default, sigterm_as_interrupt
 
 DESCRIPTION = """Run scenarios x simulators against a reference simulator and write the report
 (report.html, report.md, summary.json, trajectories/) to --out."""
@@ -44,12 +43,8 @@ def _parser(prog: str) -> argparse.ArgumentParser:
     p.add_argument("--simulator-params", action="append", default=[], metavar="NAME=FILE.toml",
                    help="give one simulator its own parameter file while the reference keeps --params "
                         "(a deliberate modelling error or a sensitivity study); repeatable")
-    p.add_argument("--mjcf", metavar="FILE",
-                   help="your MJCF model for the MuJoCo simulators, simulated exactly as written (the names of "
-                        "models/unicycle.xml); the reference keeps --params, so what differs is flagged")
-    p.add_argument("--urdf", metavar="FILE",
-                   help="your URDF model for the PyBullet simulators, simulated exactly as written (the names of "
-                        "models/unicycle.urdf); the reference keeps --params, so what differs is flagged")
+    for flag, fmt in FORMATS.items():
+        p.add_argument(f"--{flag}", metavar="FILE", help=fmt.help(model_file_flags()[flag]))
     p.add_argument("--reference-from-model", action="store_true",
                    help="take the plant parameters from the --mjcf or --urdf file instead (its model card), so "
                         "that only engine differences remain")
@@ -89,32 +84,18 @@ def _parser(prog: str) -> argparse.ArgumentParser:
     return p
 
 
-def _scenarios(names: list[str], duration: float | None, params: Params) -> list[Scenario]:
-    return with_duration([SCENARIOS[n] for n in names], duration, params.controller.rate_hz)
-
-
-def _simulator_options(args: argparse.Namespace, names: Sequence[str]) -> dict[str, dict[str, Any]]:
-    """Plant options by simulator from ``--mjcf`` / ``--urdf``, for each simulator run (or reference) they concern."""
+def _set_options(items: Sequence[str], running: Sequence[str]) -> dict[str, dict[str, Any]]:
+    """``--set SIM.OPTION=VALUE`` items as plant options by simulator (the values read as TOML would)."""
     options: dict[str, dict[str, Any]] = {}
-    for item in args.set_options:
+    for item in items:
         target, sep, text = item.partition("=")
         sim, dot, option = target.partition(".")
         if not sep or not dot or not option or not text:
             raise BadInput(f"--set: expected SIM.OPTION=VALUE, got {item!r}")
         check_names("simulator", [sim], list(SIMULATORS), flag="set")
-        if sim not in names:
+        if sim not in running:
             raise BadInput(f"--set {item}: {sim!r} is not among the simulators being run")
         options.setdefault(sim, {})[option] = _literal(text)
-    for flag, concerned in model_file_flags().items():
-        path = getattr(args, flag)
-        if path is None:
-            continue
-        option = MODEL_FILE_OPTION[flag]
-        used = [n for n in names if n in concerned]
-        if not used:
-            raise BadInput(f"--{flag}: applies to {', '.join(concerned)}, none of which is being run")
-        for name in used:
-            options.setdefault(name, {})[option] = path
     return options
 
 
@@ -161,47 +142,6 @@ def _literal(text: str) -> Any:
         return text
 
 
-def _check_simulators(names: Sequence[str], params: Params, sim_params: dict[str, Params],
-                      sim_options: dict[str, dict[str, Any]]) -> None:
-    """Build each simulator once, so that an option its engine rejects is bad input, not a failed run.
-
-    A model file the engine rejects is named by its flag: the engine's ``model_file: FILE: reason`` becomes
-    ``--mjcf FILE: reason``.
-    """
-    flags = {option: flag for flag, option in MODEL_FILE_OPTION.items()}
-    for name in names:
-        options = sim_options.get(name, {})
-        try:
-            make_plant(name, sim_params.get(name, params), **options).close()
-        except SimulatorUnavailable as exc:
-            raise BadInput(f"--simulator {name}: {exc}") from None
-        except ValueError as exc:
-            message = " ".join(str(exc).split())  # one line, whatever the engine said
-            for option in options:
-                if option in flags and message.startswith(f"{option}: "):
-                    raise BadInput(f"--{flags[option]} {message.removeprefix(f'{option}: ')}") from None
-            raise BadInput(f"--simulator {name}: {message}") from None
-
-
-def model_cards(args: argparse.Namespace, params: Params) -> dict[str, ModelCard]:
-    """The card of each model file given (``--mjcf``, ``--urdf``), read by the engine of the simulators that take
-    it; a file the engine cannot map is bad input naming the flag, the file and the element."""
-    cards = {}
-    for flag, concerned in model_file_flags().items():
-        path = getattr(args, flag, None)
-        if path is None:
-            continue
-        try:
-            cls = get_simulator(concerned[0]).load()
-            cards[flag] = cls.model_card(path, params)
-        except SimulatorUnavailable as exc:
-            raise BadInput(f"--{flag}: {exc}") from None
-        except ValueError as exc:
-            message = " ".join(str(exc).split())
-            raise BadInput(f"--{flag} {message.partition(': ')[2] or message}") from None
-    return cards
-
-
 @dataclass
 class Setup:
     """Everything a checked command line asks for."""
@@ -214,74 +154,39 @@ class Setup:
 
 
 def parse(argv: Sequence[str] | None, prog: str = "compare.py") -> Setup:
-    """The checked arguments, the parameters, the per-simulator parameters and plant options, the model cards."""
+    """The checked arguments and the run's configuration (:func:`unicycle_xval.judge.config.configure`: the
+    parameters, the per-simulator parameters and plant options, the model cards); the command line's own checks
+    (``--set``, ``--jobs``, ``--pair-timeout``, memory, ``--out``) around it."""
     args = _parser(prog).parse_args(argv)
-    args.scenario = check_names("scenario", args.scenario or list(SCENARIOS), list(SCENARIOS))
-    args.unavailable = {}
-    if args.simulator is None:  # every simulator: those whose engine is not installed are left out, and said so
-        args.unavailable = {n: why for n in SIMULATORS if (why := available(n)) is not None}
-    args.simulator = check_names("simulator", args.simulator or [n for n in SIMULATORS if n not in args.unavailable],
-                                 list(SIMULATORS))
-    check_names("reference", [args.reference], list(SIMULATORS))
-    params = load_params(args.params)
-    sim_params: dict[str, Params] = {}
+    check_names("scenario", args.scenario or [], list(SCENARIOS))
+    check_names("simulator", args.simulator or [], list(SIMULATORS))
+    sim_files: dict[str, str] = {}
     for item in args.simulator_params:
         name, sep, path = item.partition("=")
         if not sep or not path:
             raise BadInput(f"--simulator-params: expected NAME=FILE.toml, got {item!r}")
-        check_names("simulator", [name], list(SIMULATORS), flag="simulator-params")
-        if name not in args.simulator:
-            raise BadInput(f"--simulator-params: {name!r} is not among the simulators being run")
-        if name == args.reference:
-            raise BadInput(f"--simulator-params: {name!r} is the reference; give the reference its parameters "
-                           "with --params")
-        own = sim_params[name] = load_params(path)
-        if own.controller.rate_hz != params.controller.rate_hz:
-            raise BadInput(f"--simulator-params {item}: controller.rate_hz = {own.controller.rate_hz:g} differs from "
-                           f"the reference's {params.controller.rate_hz:g}: both must be sampled at the same instants")
+        sim_files[name] = path
     args.jobs = jobs_or_default(args.jobs)
     if args.pair_timeout is not None and not (math.isfinite(args.pair_timeout) and args.pair_timeout > 0):
         raise BadInput(f"--pair-timeout: must be a finite number of seconds > 0, got {args.pair_timeout!r}")
-    args.full_duration = {n: SCENARIOS[n].duration_s for n in args.scenario}
+    running = [args.reference, *(args.simulator or [n for n in SIMULATORS if available(n) is None])]
+    options = _set_options(args.set_options, running)
     if args.duration is not None:
-        _check_memory(args, params)
-    args.scenario = _scenarios(args.scenario, args.duration, params)
-    if args.controller != "pd":
-        try:
-            unfit = unsuitable(args.controller, args.scenario)
-        except ValueError as exc:
-            raise BadInput(f"--controller: {exc}") from None
-        if unfit:
-            why = "; ".join(f"{', '.join(names)} ({reason})" for reason, names in unfit.items())
-            raise BadInput(f"--controller {args.controller}: cannot run {why}; choose scenarios with --scenario")
-        args.scenario = [dataclasses.replace(s, controller=args.controller) if s.control else s
-                         for s in args.scenario]
-    for p in sim_params.values():
-        _scenarios([s.name for s in args.scenario], args.duration, p)
-    names = list(dict.fromkeys([args.reference, *args.simulator]))
-    sim_options = _simulator_options(args, names)
-    args.expect_differences, args.defaults_in_force = {}, {}
-    if args.profile == "defaults":
-        for name in args.simulator:
-            defaults = getattr(get_simulator(name).load(), "HIDDEN_DEFAULTS", ())
-            if defaults and name != args.reference:
-                sim_options.setdefault(name, {}).setdefault("restore", "all")
-                args.defaults_in_force[name] = tuple(defaults)
-                args.expect_differences[name] = (
-                    f"run with {get_simulator(name).load().engine}'s out-of-the-box defaults (--profile defaults: "
-                    f"{', '.join(d.name for d in defaults)}; values and sources under *Hidden defaults in force*)")
-    cards = model_cards(args, params)
-    if args.reference_from_model:
-        if len(cards) != 1:
-            raise BadInput("--reference-from-model: needs exactly one model file (--mjcf or --urdf), "
-                           f"got {len(cards)}")
-        (card,) = cards.values()
-        params = Params(card.reference_plant(params.plant), params.controller, params.sensor)
-        cards = {flag: type(c).build(c.file, c.engine, c.extracted, c.not_representable, c.imposed, params.plant)
-                 for flag, c in cards.items()}  # the differences, now against the model's own parameters
-    _check_simulators(names, params, sim_params, sim_options)
+        params = load_params(args.params)
+        check = argparse.Namespace(**{**vars(args), "scenario": args.scenario or list(SCENARIOS),
+                                      "simulator": running[1:]})
+        _check_memory(check, params)
+    config = configure(scenarios=args.scenario, simulators=args.simulator, reference=args.reference,
+                       params=args.params, simulator_params=sim_files, simulator_options=options,
+                       model_files={flag: getattr(args, flag) for flag in FORMATS}, duration=args.duration,
+                       controller=args.controller, profile=args.profile,
+                       reference_from_model=args.reference_from_model)
+    args.scenario, args.simulator = list(config.scenarios), list(config.simulators)
+    args.unavailable, args.full_duration = dict(config.unavailable), dict(config.full_duration)
+    args.expect_differences, args.defaults_in_force = dict(config.expect_differences), dict(config.defaults_in_force)
     preflight(Path(args.out), force=args.force)  # before anything runs, not after
-    return Setup(args, params, sim_params, sim_options, cards)
+    return Setup(args, config.params, dict(config.simulator_params),
+                 {k: dict(v) for k, v in config.simulator_options.items()}, dict(config.model_cards))
 
 
 @sigterm_as_interrupt  # a kill unwinds like Ctrl-C, so the half-written output folder is removed on the way out
@@ -312,11 +217,11 @@ def _main(argv: Sequence[str] | None, prog: str) -> int:
                              expect_differences=args.expect_differences)
         comparison.unavailable = dict(args.unavailable)
         if args.defaults_in_force:
-            from ..ablation import DefaultsInForce
+            from ..studies.ablation import DefaultsInForce
 
             comparison.sections.append(DefaultsInForce(args.defaults_in_force))
         if args.study:
-            from .. import study
+            from ..studies import study
 
             if not args.quiet:
                 print("the Section 7.2 study ...", file=sys.stderr, flush=True)
@@ -347,9 +252,10 @@ def _paper_sections(comparison: Comparison, args: argparse.Namespace, prog: str)
     The slowest claim (rider mass: a bisection of short runs, ~7 s) needs only the parameters: it is checked when the
     run includes fig8-closed-loop at full length (otherwise it is "not checkable" in this run, saying so), and with
     ``--jobs`` > 1 on another process while this one draws the report, waited for when the report shows it."""
-    from ..animate import VideoSection
-    from ..claims import CLAIMS, ClaimsSection, paper_claims, rider_mass_claim, rider_mass_not_run
-    from ..paperfigs import PaperFiguresSection
+    from ..report.animate import VideoSection
+    from ..studies.claims import CLAIMS, ClaimsSection, paper_claims
+    from ..studies.claims.open_questions import rider_mass_claim, rider_mass_not_run
+    from ..studies.paperfigs import PaperFiguresSection
 
     rider = "rider-mass-improves-stability"
     pool = future = None
@@ -401,8 +307,8 @@ _NOT_RECORDED = {"--out": True, "--jobs": True, "--pair-timeout": True, "--force
 
 def _provenance(args: argparse.Namespace, argv: Sequence[str] | None, prog: str) -> Any:
     """The command line (without the options of :data:`_NOT_RECORDED`) and the input files of this run."""
-    from .. import MODEL_FILES, model_file
-    from ..report import Provenance
+    from ..core.modelfiles import MODEL_FILES, model_file
+    from ..report.provenance import Provenance
 
     words, skip = [], False
     for word in (sys.argv[1:] if argv is None else list(argv)):
@@ -429,12 +335,12 @@ def _provenance(args: argparse.Namespace, argv: Sequence[str] | None, prog: str)
         import importlib.resources
 
         files.append(("tolerance file (packaged)",
-                      str(importlib.resources.files("unicycle_xval").joinpath("tolerances.toml"))))
-    given = {flag: getattr(args, flag) for flag in ("mjcf", "urdf") if getattr(args, flag, None)}
+                      str(importlib.resources.files("unicycle_xval.judge").joinpath("tolerances.toml"))))
+    given = {flag: getattr(args, flag) for flag in FORMATS if getattr(args, flag, None)}
     files += [(f"model file (--{flag})", path) for flag, path in given.items()]
+    replaced = {FORMATS[flag].stock for flag in given} | ({"scene.xml"} if "mjcf" in given else set())
     files += [("model template (filled with the parameters)", str(model_file(name)))
-              for name in MODEL_FILES if not (name.endswith(".urdf") and "urdf" in given)
-              and not (name.endswith(".xml") and "mjcf" in given)]
+              for name in MODEL_FILES if name not in replaced]
     return Provenance([program, *words], files, notes)
 
 

@@ -10,10 +10,10 @@ import sys
 from pathlib import Path
 from typing import Sequence
 
-from .. import atomic
-from ..convergence import plot, study, studied
-from ..params import ParameterError, load_params
-from ..scenarios import SCENARIOS
+from ..core import atomic
+from ..studies.convergence import plot, study, studied
+from ..core.params import ParameterError, load_params
+from ..core.scenarios import SCENARIOS
 from .common import BadInput, Parser, check_names, positive_duration
 
 DESCRIPTION = """Refine each engine's step on one scenario, measure how fast its error against a finely

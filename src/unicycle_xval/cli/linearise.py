@@ -1,7 +1,7 @@
 """``unicycle-xval linearise`` (``scripts/linearise.py``): every simulator's linearisation at the upright and
 hanging equilibria against the exact zero-order hold of ``lagrange``, the Table 3 PD closed around each, stability
 regions and margins; writes ``DIR/linearisation.json``, ``DIR/linearisation.md``, ``DIR/poles.png`` and
-``DIR/stability.png`` (:mod:`unicycle_xval.linearise`).
+``DIR/stability.png`` (:mod:`unicycle_xval.analysis.linearise`).
 
 Exit codes: 0 when every verdict is as expected, 1 when one is not (or a simulator failed), 2 on bad input, with one
 line naming the offending thing; 130 when interrupted.
@@ -16,8 +16,8 @@ import sys
 from contextlib import ExitStack
 from typing import Sequence
 
-from ..params import ParameterError, load_params
-from ..simulators import SIMULATORS, SimulatorUnavailable, available, make_plant
+from ..core.params import ParameterError, load_params
+from ..core.simulators import SIMULATORS, SimulatorUnavailable, available, make_plant
 from .common import BadInput, Parser, check_names, out_folder, sigterm_as_interrupt
 
 DESCRIPTION = """Linearise every simulator at the upright and hanging equilibria (free wheel under paper and motor
@@ -27,7 +27,7 @@ DIR/linearisation.json, DIR/linearisation.md, DIR/poles.png and DIR/stability.pn
 
 
 def _parser(prog: str) -> argparse.ArgumentParser:
-    from .. import linearise as lin
+    from ..analysis import regions
 
     p = Parser(prog=prog, description=DESCRIPTION)
     p.add_argument("--simulator", action="append", metavar="NAME",
@@ -39,12 +39,12 @@ def _parser(prog: str) -> argparse.ArgumentParser:
                    help="where the simulators and the stability points run: in this process (default) or a local "
                         "process pool; the outputs are the same")
     p.add_argument("--workers", type=int, default=os.cpu_count() or 1, metavar="N", help="process-pool workers")
-    p.add_argument("--grid", type=int, default=lin.KP_AXIS[2], metavar="N",
-                   help=f"points per axis of the (Kp, Td) grid (log-spaced, Kp {lin.KP_AXIS[0]:g}..{lin.KP_AXIS[1]:g} "
-                        f"V/rad, Td {lin.TD_AXIS[0]:g}..{lin.TD_AXIS[1]:g} s; default {lin.KP_AXIS[2]})")
+    p.add_argument("--grid", type=int, default=regions.KP_AXIS[2], metavar="N",
+                   help=f"points per axis of the (Kp, Td) grid (log-spaced, Kp {regions.KP_AXIS[0]:g}..{regions.KP_AXIS[1]:g} "
+                        f"V/rad, Td {regions.TD_AXIS[0]:g}..{regions.TD_AXIS[1]:g} s; default {regions.KP_AXIS[2]})")
     p.add_argument("--mf", metavar="KG,KG,...",
                    help="frame masses of the mf study [kg] (default: "
-                        f"{','.join(f'{m:g}' for m in lin.MF_VALUES)})")
+                        f"{','.join(f'{m:g}' for m in regions.MF_VALUES)})")
     p.add_argument("--no-recovery", action="store_true",
                    help="leave out the saturated loop's recovery angle (the slow part of the mf study)")
     p.add_argument("--quiet", action="store_true", help="no progress lines")
@@ -52,10 +52,10 @@ def _parser(prog: str) -> argparse.ArgumentParser:
 
 
 def _masses(text: str | None) -> tuple[float, ...]:
-    from .. import linearise as lin
+    from ..analysis import regions
 
     if text is None:
-        return lin.MF_VALUES
+        return regions.MF_VALUES
     try:
         values = tuple(float(v) for v in text.split(","))
     except ValueError:
@@ -72,7 +72,8 @@ def main(argv: Sequence[str] | None = None, prog: str = "linearise.py") -> int:
 
 
 def _main(argv: Sequence[str] | None, prog: str) -> int:
-    from .. import linearise as lin
+    from ..analysis import linearise, regions
+    from ..report import linearisation
 
     try:
         args = _parser(prog).parse_args(argv)
@@ -117,18 +118,18 @@ def _main(argv: Sequence[str] | None, prog: str) -> int:
                 from concurrent.futures import ProcessPoolExecutor
 
                 executor = stack.enter_context(ProcessPoolExecutor(max_workers=args.workers))
-            result = lin.linearise(sims, params, executor=executor,
-                                   kp_axis=(lin.KP_AXIS[0], lin.KP_AXIS[1], args.grid),
-                                   td_axis=(lin.TD_AXIS[0], lin.TD_AXIS[1], args.grid), mf_values=masses,
+            result = linearise.linearise(sims, params, executor=executor,
+                                   kp_axis=(regions.KP_AXIS[0], regions.KP_AXIS[1], args.grid),
+                                   td_axis=(regions.TD_AXIS[0], regions.TD_AXIS[1], args.grid), mf_values=masses,
                                    recovery=not args.no_recovery, progress=progress)
-        paths = lin.write_outputs(result, out)
+        paths = linearisation.write_outputs(result, out)
     except OSError as exc:
         print(f"{prog}: error: cannot write {args.out}: {exc}", file=sys.stderr)
         return 2
     except KeyboardInterrupt:
         print(f"{prog}: interrupted; files already in {args.out} are as they were or whole", file=sys.stderr)
         return 130
-    bad = lin.unexpected(result)
+    bad = linearise.unexpected(result)
     for sim, cases in result["results"].items():
         for key, entry in cases.items():
             check = result["checks"]["simulators"][sim][key]

@@ -3,34 +3,35 @@ next to the reference's parameters; no simulation."""
 
 from __future__ import annotations
 
-import argparse
 import json
 import sys
 from typing import Sequence
 
-from ..params import ParameterError, load_params
+from ..core.formats import FORMATS, format_of
+from ..core.params import ParameterError, load_params
+from ..judge.config import model_cards
 from .common import BadInput, Parser
-from .compare import model_cards
 
-DESCRIPTION = """Read a model file (MJCF or URDF) as the engine compiles it and print its model card: the planar
+DESCRIPTION = """Read a model file (MJCF or URDF, the formats of unicycle_xval.core.formats) as the engine compiles it and print its model card: the planar
 parameters it holds next to the reference's (--params, Table 1 by default), every difference, what the analytic
 model cannot represent, and what the suite imposes when it simulates the file. Nothing is simulated."""
 
 
 def main(argv: Sequence[str] | None = None, prog: str = "model_card.py") -> int:
     p = Parser(prog=prog, description=DESCRIPTION)
-    p.add_argument("file", metavar="FILE", help="an MJCF (.xml) or URDF (.urdf) model file")
-    p.add_argument("--format", choices=("mjcf", "urdf"), help="the file's format (default: from its suffix)")
+    kinds = " or ".join(f"{f.name} ({', '.join(f.suffixes)})" for f in FORMATS.values())
+    p.add_argument("file", metavar="FILE", help=f"a model file: {kinds}")
+    p.add_argument("--format", choices=tuple(FORMATS), help="the file's format (default: from its suffix)")
     p.add_argument("--params", metavar="FILE.toml", help="the reference's parameters (default: Table 1)")
     p.add_argument("--json", action="store_true", help="print the card as JSON (as in summary.json)")
     try:
         args = p.parse_args(argv)
-        fmt = args.format or {".xml": "mjcf", ".mjcf": "mjcf", ".urdf": "urdf"}.get(
-            "." + args.file.rpartition(".")[2].lower())
+        fmt = args.format or getattr(format_of(args.file), "flag", None)
         if fmt is None:
-            raise BadInput(f"{args.file}: cannot tell the format from the suffix; give --format mjcf or urdf")
+            raise BadInput(f"{args.file}: cannot tell the format from the suffix; give --format "
+                           f"{' or '.join(FORMATS)}")
         params = load_params(args.params)
-        (card,) = model_cards(argparse.Namespace(**{fmt: args.file}), params).values()
+        (card,) = model_cards({fmt: args.file}, params).values()
     except (BadInput, ParameterError) as exc:
         print(f"{prog}: error: {exc}", file=sys.stderr)
         return 2

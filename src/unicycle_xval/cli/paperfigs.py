@@ -13,11 +13,11 @@ import shlex
 import sys
 from typing import Sequence
 
-from .. import atomic
-from ..loop import SimulationFailed
-from ..params import ParameterError, load_params
-from ..scenarios import SCENARIOS
-from ..simulators import SIMULATORS, available
+from ..core import atomic
+from ..core.loop import SimulationFailed
+from ..core.params import ParameterError, load_params
+from ..core.scenarios import SCENARIOS
+from ..core.simulators import SIMULATORS, available
 from .common import (BadInput, Parser, Progress, check_names, jobs_or_default, out_folder, positive_duration,
                      sigterm_as_interrupt, with_duration)
 
@@ -27,9 +27,9 @@ reference on top), check the paper's claims against the same run, and write both
 
 @sigterm_as_interrupt  # a kill unwinds like Ctrl-C: the workers are stopped
 def main(argv: Sequence[str] | None = None, prog: str = "paperfigs.py") -> int:
-    from ..claims import CLAIM_SCENARIOS, paper_claims
-    from ..compare import compare
-    from ..paperfigs import SCENARIOS_NEEDED, draw, write_index
+    from ..studies.claims import CLAIM_SCENARIOS, paper_claims
+    from ..judge.compare import compare
+    from ..studies.paperfigs import SCENARIOS_NEEDED, draw, write_index
 
     p = Parser(prog=prog, description=DESCRIPTION)
     p.add_argument("--out", default="docs/paper", metavar="DIR", help="output folder (default: docs/paper)")

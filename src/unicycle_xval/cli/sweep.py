@@ -15,11 +15,11 @@ from contextlib import ExitStack
 from pathlib import Path
 from typing import Sequence
 
-from ..params import ParameterError, load_params
-from ..scenarios import SCENARIOS
-from ..simulators import SIMULATORS, make_plant
+from ..core.params import ParameterError, load_params
+from ..core.scenarios import SCENARIOS
+from ..core.simulators import SIMULATORS, make_plant
 from .common import BadInput, Parser, check_names
-from ..sweep import SweepConfig, qualify, grid, plot_heatmap, random_sample, run_sweep, write_table
+from ..studies.sweep import SweepConfig, qualify, grid, plot_heatmap, random_sample, run_sweep, write_table
 
 
 def _range(text: str, what: str) -> tuple[float, float, int]:

@@ -1,4 +1,4 @@
-"""The analytic plants ``paper`` and ``lagrange``: the ODEs of :mod:`unicycle_xval.dynamics`, integrated exactly
+"""The analytic plants ``paper`` and ``lagrange``: the ODEs of :mod:`unicycle_xval.core.dynamics`, integrated exactly
 enough to be the reference (classic RK4 on fixed sub-steps of each control interval).
 
 Why not ``scipy.integrate.solve_ivp``: the torque is piecewise constant, so every control interval is its own
@@ -10,10 +10,10 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..dynamics import MODEL_KINDS, Actuation, AnalyticModel, ModelKind
-from ..params import Params
-from ..plant import DynamicsTerms, Observation, Option, Plant, one_of, optional, positive
-from ..stickslip import HubIntegrator
+from ..core.dynamics import MODEL_KINDS, Actuation, AnalyticModel, ModelKind
+from ..core.params import Params
+from ..core.plant import DynamicsTerms, Observation, Option, Plant, one_of, optional, positive
+from ..core.stickslip import HubIntegrator
 
 
 #: Largest RK4 sub-step times the plant's fastest rate. Table 1's fastest rate is the velocity one, ~61 1/s, and
@@ -57,7 +57,7 @@ class AnalyticPlant(Plant):
 
     Options: ``kind`` (``"paper"`` or ``"lagrange"``); ``timestep`` [s], the RK4 sub-step, which must divide the
     control interval; ``hub_smoothing`` [rad/s]: integrate the hub's dry friction (when the parameters have any)
-    by the smooth approximation of that width instead of exact stick-slip (:mod:`unicycle_xval.stickslip`). By default it is chosen from the plant's fastest time scale (:func:`auto_substeps`): for
+    by the smooth approximation of that width instead of exact stick-slip (:mod:`unicycle_xval.core.stickslip`). By default it is chosen from the plant's fastest time scale (:func:`auto_substeps`): for
     Table 1 that is two 0.5 ms steps, which keep the angle error near 2e-11 rad over the fastest scenario (the
     fig7 fall), 500 times inside the 1e-8 rad the reference must meet (measured against 64 sub-steps and DOP853).
     """

@@ -21,7 +21,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-from ..params import PlantParams
+from ..core.params import PlantParams
 
 
 @dataclass(frozen=True)

@@ -15,7 +15,7 @@ from typing import Sequence
 
 import numpy as np
 
-from ..plant import DynamicsTerms
+from ..core.plant import DynamicsTerms
 
 #: Joint names in the models' order of generalised coordinates (models/README.md, "Names").
 JOINTS: tuple[str, ...] = ("slide_x", "slide_z", "pitch", "wheel_hinge")

@@ -44,9 +44,8 @@ from typing import Any, Sequence, TypeVar
 import numpy as np
 import pymunk
 
-from ..dynamics import Actuation, AnalyticModel
-from ..plant import (DynamicsTerms, HiddenDefault, Observation, Option, Plant, optional, positive,
-                     whole)
+from ..core.dynamics import Actuation, AnalyticModel
+from ..core.plant import DynamicsTerms, HiddenDefault, Observation, Option, Plant, optional, positive, whole
 from .hub import Hub, StickSlip
 
 #: half the length of the static ground segment [m]; the loop stops a run long before |x| gets there

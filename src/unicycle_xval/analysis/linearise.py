@@ -1,0 +1,98 @@
+"""Linearisation and stability across engines: each simulator's one-interval map at the upright and hanging
+equilibria, against the exact zero-order-hold discretisation of the analytic model; the discrete PD loop of
+SPEC section 2 closed around each; stability regions and margins; an LQR gain.
+
+The pieces, one module each: :mod:`~unicycle_xval.analysis.linear` (the analytic models' continuous and exact ZOH
+linearisations), :mod:`~unicycle_xval.analysis.jacobians` (each engine's one-interval map by central differences,
+its derived bars, MuJoCo's ``mjd_transitionFD``), :mod:`~unicycle_xval.analysis.closedloop` (poles, margins, the
+recovery criterion), :mod:`~unicycle_xval.analysis.regions` (stability over (Kp, Td) and over the frame mass) and
+:mod:`~unicycle_xval.analysis.lqr`. This module runs them all for a set of simulators (:func:`linearise`); the
+outputs are written by :mod:`unicycle_xval.report.linearisation`.
+"""
+
+from __future__ import annotations
+
+import time
+from concurrent.futures import Executor
+from typing import Any, Callable, Iterable, Mapping, Sequence
+
+import numpy as np
+
+from ..core.params import Params
+from ..core.simulators import SimulatorUnavailable, get_simulator
+from .closedloop import pole_summary, poles
+from .jacobians import CEILING, FACTOR, FLOOR, _linearise_task, mujoco_transition_check
+from .linear import CASES, EQUILIBRIA, paper_vs_lagrange, reference, time_scale, torque_scale
+from .regions import KP_AXIS, MF_VALUES, TD_AXIS, stability
+
+# --- everything ------------------------------------------------------------------------------------------------
+
+
+def linearise(simulators: Iterable[str], params: Params, *, executor: Executor | None = None,
+              kp_axis: tuple[float, float, int] = KP_AXIS, td_axis: tuple[float, float, int] = TD_AXIS,
+              mf_values: Sequence[float] = MF_VALUES, recovery: bool = True, recovery_duration_s: float = 5.0,
+              progress: Callable[[str], None] | None = None) -> dict[str, Any]:
+    """Linearise every simulator in ``simulators`` (each case, both equilibria), close the PD loop around each,
+    and study stability: the dict written to ``linearisation.json``.
+
+    ``{"h_s", "params", "results": {sim: {key: {"equilibrium", "A", "B", "closed_loop_poles", "gain_margin",
+    "phase_margin_deg", "delay_margin_s", "A_rel_err", "B_rel_err", "pole_max_abs_err", "verdict"}}},
+    "stability": {...}, "checks": {...}}``; the closed-loop fields only at the upright equilibrium. ``checks``
+    holds what the verdicts are made of (each row's error and bar, the perturbation, the order and ratio of the
+    refinement, the expected verdict), MuJoCo's ``mjd_transitionFD`` cross-check, the paper-vs-lagrange sin^2 check,
+    the lagrange poles with s, w_n and zeta, and the run times. Simulators run on ``executor`` (serial when None).
+    """
+    say = progress or (lambda _m: None)
+    simulators = list(dict.fromkeys(simulators))
+    t_start = time.perf_counter()
+    if executor is None:
+        done = {}
+        for s in simulators:
+            done[s] = _linearise_task(s, params)
+            say(f"{s}: linearised in {done[s]['seconds']:.2f} s")
+    else:
+        futures = {s: executor.submit(_linearise_task, s, params) for s in simulators}
+        done = {s: f.result() for s, f in futures.items()}
+        for s in simulators:
+            say(f"{s}: linearised in {done[s]['seconds']:.2f} s")
+    results = {s: done[s]["results"] for s in simulators}
+    checks: dict[str, Any] = {"simulators": {s: done[s]["checks"] for s in simulators},
+                              "seconds": {s: done[s]["seconds"] for s in simulators},
+                              "reference": "lagrange, exact zero-order hold (scipy.linalg.expm)",
+                              "factor": FACTOR, "floor": FLOOR, "ceiling": CEILING,
+                              "omega0_per_s": time_scale(params), "torque_scale_Nm": torque_scale(params)}
+    checks["reference_poles"] = {}
+    for c in CASES:
+        A, B = reference(params, c)
+        checks["reference_poles"][c] = pole_summary(poles(A, B, params.controller, c), params.controller.dt)
+    checks["paper_vs_lagrange"] = paper_vs_lagrange(params)
+    checks["mujoco_transition_fd"] = {}
+    for s in simulators:
+        spec = get_simulator(s)
+        if "ideal-rolling" in spec.tags and spec.target.endswith(":MujocoPlant"):
+            try:
+                checks["mujoco_transition_fd"][s] = {eq: mujoco_transition_check(s, params, equilibrium=eq)
+                                                     for eq in EQUILIBRIA}
+            except (SimulatorUnavailable, ValueError, RuntimeError) as exc:
+                checks["mujoco_transition_fd"][s] = {"error": str(exc)}
+    lins = {s: {c: (np.array(results[s][c]["A"]), np.array(results[s][c]["B"])[:, 0]) for c in CASES}
+            for s in simulators if all(results[s][c]["verdict"] != "failed" for c in CASES)}
+    t0 = time.perf_counter()
+    stab = stability(lins, params, simulators=list(lins), executor=executor, kp_axis=kp_axis, td_axis=td_axis,
+                     mf_values=mf_values, recovery=recovery, recovery_duration_s=recovery_duration_s,
+                     progress=progress)
+    checks["seconds"]["stability"] = time.perf_counter() - t0
+    checks["seconds"]["total"] = time.perf_counter() - t_start
+    return {"h_s": params.controller.dt, "params": params.as_dict(), "results": results, "stability": stab,
+            "checks": checks}
+
+
+def unexpected(result: Mapping[str, Any]) -> list[str]:
+    """``"simulator case: verdict (expected ...)"`` for every verdict that is not the expected one."""
+    out = []
+    for sim, cases in result["results"].items():
+        for key, entry in cases.items():
+            expected = result["checks"]["simulators"][sim][key]["expected"]
+            if entry["verdict"] != expected:
+                out.append(f"{sim} {key}: {entry['verdict']} (expected {expected})")
+    return out

@@ -1,0 +1,150 @@
+"""Pairs in isolated worker processes: both cores used, and an engine that crashes or hangs fails only its pair.
+
+:func:`run_pairs` keeps up to ``jobs`` worker processes (``spawn``: nothing of the parent's engines is shared),
+each running one :class:`~unicycle_xval.judge.pairs.PairTask` at a time with its own plants, built once and reset
+for each run, exactly as the serial path does: the results are the same bit for bit whatever ``jobs`` is, and come
+back in the tasks' order. A worker that dies (a signal, ``abort()``, out of memory) or runs a pair past
+``timeout`` seconds is replaced, and that pair is ``failed`` with the cause ``engine-failed`` and why. On Ctrl-C or
+SIGTERM (a ``KeyboardInterrupt`` here) every worker is killed before the interrupt goes on.
+"""
+
+from __future__ import annotations
+
+import multiprocessing
+import signal
+import time
+import traceback
+from multiprocessing.connection import Connection, wait
+from typing import Callable, Sequence
+
+from .metrics import FAILED_METRICS
+from .pairs import PairRunner
+from .results import PairResult
+
+#: How long the parent waits for any worker's message before it looks at the clock again [s].
+POLL_S = 0.2
+
+
+def _worker(conn: Connection) -> None:
+    """A worker's loop: receive a task, send back its result, until told to stop (None)."""
+    signal.signal(signal.SIGINT, signal.SIG_IGN)  # the parent decides when to stop
+
+    runner = None
+    try:
+        while True:
+            task = conn.recv()
+            if task is None:
+                return
+            if runner is None:
+                runner = PairRunner(task.options)
+            try:
+                result = runner.run(task)
+            except BaseException as exc:  # _pair catches the engines' errors; this is the harness's own
+                result = _failed(task, f"worker error: {type(exc).__name__}: {exc}\n{traceback.format_exc()}")
+            conn.send(result)
+    except (EOFError, KeyboardInterrupt):
+        return
+    finally:
+        if runner is not None:
+            runner.close()
+
+
+def _failed(task, why: str) -> PairResult:
+    return PairResult(task.scenario.name, task.simulator, task.reference, "failed", "agree",
+                      metrics=dict(FAILED_METRICS), diagnosis=why, causes=["engine-failed"])
+
+
+def _death(exitcode: int | None) -> str:
+    if exitcode is not None and exitcode < 0:
+        try:
+            name = signal.Signals(-exitcode).name
+        except ValueError:
+            name = f"signal {-exitcode}"
+        return f"the engine's worker process died of {name} (signal {-exitcode})"
+    return f"the engine's worker process exited with code {exitcode}"
+
+
+class _Worker:
+    def __init__(self, ctx) -> None:
+        self.conn, child = ctx.Pipe()
+        self.process = ctx.Process(target=_worker, args=(child,), daemon=True)
+        self.process.start()
+        child.close()
+        self.task = None
+        self.started = 0.0
+
+    def give(self, task) -> None:
+        self.task, self.started = task, time.monotonic()
+        self.conn.send(task)
+
+    def kill(self) -> None:
+        if self.process.is_alive():
+            self.process.kill()
+        self.process.join(timeout=10)
+        self.conn.close()
+
+    def stop(self) -> None:
+        try:
+            self.conn.send(None)
+        except (OSError, ValueError):
+            pass
+        self.process.join(timeout=10)
+        if self.process.is_alive():
+            self.kill()
+        else:
+            self.conn.close()
+
+
+def run_pairs(tasks: Sequence, *, jobs: int, timeout: float | None = None,
+              progress: Callable[[str], None] | None = None) -> list[PairResult]:
+    """Every task's result, in the tasks' order, from up to ``jobs`` worker processes (see the module
+    docstring)."""
+    ctx = multiprocessing.get_context("spawn")
+    pending = list(reversed(tasks))
+    results: dict[int, PairResult] = {}
+    workers: list[_Worker] = []
+
+    def done(task, result: PairResult) -> None:
+        results[task.index] = result
+        if progress:
+            progress(f"{task.scenario.name} / {task.simulator}")
+
+    try:
+        while pending or any(w.task is not None for w in workers):
+            while pending and sum(w.task is not None for w in workers) < jobs:
+                idle = next((w for w in workers if w.task is None), None)
+                if idle is None:
+                    idle = _Worker(ctx)
+                    workers.append(idle)
+                idle.give(pending.pop())
+            busy = [w for w in workers if w.task is not None]
+            ready = wait([w.conn for w in busy] + [w.process.sentinel for w in busy], timeout=POLL_S)
+            for w in busy:
+                if w.conn in ready or w.conn.poll():
+                    try:
+                        result = w.conn.recv()
+                    except (EOFError, OSError):
+                        result = None
+                    if result is not None:
+                        task, w.task = w.task, None
+                        done(task, result)
+                        continue
+                if not w.process.is_alive() or w.process.sentinel in ready and w.conn not in ready:
+                    w.process.join(timeout=1)
+                    task, w.task = w.task, None
+                    w.kill()
+                    workers.remove(w)
+                    done(task, _failed(task, _death(w.process.exitcode)))
+                elif timeout is not None and time.monotonic() - w.started > timeout:
+                    task, w.task = w.task, None
+                    w.kill()
+                    workers.remove(w)
+                    done(task, _failed(task, f"the pair did not finish within {timeout:g} s (--pair-timeout): "
+                                             "its worker process was killed"))
+    except BaseException:
+        for w in workers:
+            w.kill()
+        raise
+    for w in workers:
+        w.stop()
+    return [results[t.index] for t in tasks]

@@ -1,0 +1,287 @@
+"""``linearise``'s outputs: ``linearisation.json``, the pole and stability plots and ``linearisation.md``.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from pathlib import Path
+from typing import Any, Mapping, Sequence
+
+import numpy as np
+
+from ..analysis.jacobians import FACTOR, RESET_INTERVALS
+from ..analysis.linear import CASES
+from ..core import atomic
+
+# --- outputs ---------------------------------------------------------------------------------------------------
+
+
+def _json_safe(value: Any) -> Any:
+    """NaN and infinities as null (JSON has none)."""
+    if isinstance(value, float):
+        return value if math.isfinite(value) else None
+    if isinstance(value, dict):
+        return {k: _json_safe(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [_json_safe(v) for v in value]
+    if isinstance(value, complex):
+        return [_json_safe(value.real), _json_safe(value.imag)]
+    if isinstance(value, np.generic):
+        return _json_safe(value.item())
+    return value
+
+
+def write_outputs(result: Mapping[str, Any], out: str | Path) -> list[Path]:
+    """``linearisation.json``, ``linearisation.md``, ``poles.png`` and ``stability.png`` in ``out`` (each written
+    whole or not at all); the paths written."""
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    paths = [out / "linearisation.json", out / "poles.png", out / "stability.png", out / "linearisation.md"]
+    atomic.write_text(paths[0], json.dumps(_json_safe(result), separators=(",", ":"), allow_nan=False) + "\n")
+    plot_poles(result, paths[1])
+    plot_stability(result, paths[2])
+    atomic.write_text(paths[3], markdown(result))
+    return paths
+
+
+def _styles(names: Sequence[str]) -> dict[str, dict[str, Any]]:
+    import matplotlib
+
+    markers = "os^vD<>pP*Xh"
+    colours = matplotlib.colormaps["tab10"].colors
+    return {n: {"marker": markers[i % len(markers)], "color": colours[i % len(colours)]} for i, n in enumerate(names)}
+
+
+def plot_poles(result: Mapping[str, Any], path: Path) -> None:
+    """Closed-loop poles of every simulator at the upright equilibrium: z-plane (top) and s-plane (bottom), one
+    column per case."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    h = result["h_s"]
+    sims = list(result["results"])
+    style = _styles(sims)
+    fig, axes = plt.subplots(2, len(CASES), figsize=(5.2 * len(CASES), 9.5), constrained_layout=True)
+    for col, case in enumerate(CASES):
+        az, as_ = axes[0, col], axes[1, col]
+        t = np.linspace(0, 2 * np.pi, 400)
+        az.plot(np.cos(t), np.sin(t), color="0.6", lw=0.8)
+        for sim in sims:
+            entry = result["results"][sim].get(case, {})
+            if not entry.get("closed_loop_poles"):
+                continue
+            z = np.array([complex(r, i) for r, i in entry["closed_loop_poles"]])
+            st = style[sim]
+            az.scatter(z.real, z.imag, s=36, facecolors="none", edgecolors=st["color"], marker=st["marker"],
+                       label=sim)
+            nz = z[np.abs(z) > 1e-12]
+            s = np.log(nz.astype(complex)) / h
+            as_.scatter(s.real, s.imag, s=36, facecolors="none", edgecolors=st["color"], marker=st["marker"],
+                        label=sim)
+        near = [complex(r, i) for sim in sims for r, i in (result["results"][sim].get(case, {}).get(
+            "closed_loop_poles") or []) if abs(complex(r, i)) > 1e-6]
+        if near:
+            re = [z.real for z in near]
+            im = max([abs(z.imag) for z in near] + [1e-3])
+            lo, hi = min(re), max(max(re), 1.0)
+            pad = 0.08 * max(hi - lo, im, 1e-3)
+            az.set_xlim(lo - pad, hi + pad)
+            az.set_ylim(-im - pad, im + pad)
+        az.axhline(0, color="0.85", lw=0.6)
+        az.set_title(f"{case}: z-plane near z = 1 (h = {h * 1e3:g} ms;\nthe controller's z = 0 not shown), "
+                     "grey: |z| = 1", fontsize=9)
+        az.set_xlabel("Re z")
+        az.set_ylabel("Im z")
+        as_.axvline(0, color="0.6", lw=0.8)
+        as_.set_xscale("symlog", linthresh=10.0)
+        as_.set_title(f"{case}: s = ln(z)/h (z = 0 left out)")
+        as_.set_xlabel("Re s [1/s]")
+        as_.set_ylabel("Im s [rad/s]")
+        as_.grid(True, color="0.92")
+    axes[0, 0].legend(fontsize=8, loc="lower left")
+    fig.suptitle("Closed-loop poles, discrete PD of Table 3 around each simulator's linearisation (upright)")
+    atomic.save_figure(fig, path, dpi=90)
+    plt.close(fig)
+
+
+def plot_stability(result: Mapping[str, Any], path: Path) -> None:
+    """Top: the edge of the stable (Kp, Td) region of each simulator (spectral radius = 1), one panel per case.
+    Bottom: spectral radius, lower gain margin and recovery angle against the frame mass mf."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    from matplotlib.lines import Line2D
+
+    stab = result["stability"]
+    grid = stab["grid"]
+    kps, tds = np.array(grid["Kp"]), np.array(grid["Td"])
+    sims = list(grid["spectral_radius"])
+    style = _styles(list(result["results"]))
+    params = result["params"]["controller"]
+    fig, axes = plt.subplots(2, len(CASES), figsize=(5.2 * len(CASES), 9.0), constrained_layout=True)
+    for col, case in enumerate(CASES):
+        ax = axes[0, col]
+        handles = []
+        for i, sim in enumerate(sims):
+            rho = np.array(grid["spectral_radius"][sim][case], dtype=float)
+            if i == 0:
+                ax.pcolormesh(kps, tds, rho.T, shading="nearest", cmap="Greys_r", vmin=0.9, vmax=1.1, alpha=0.35)
+            if len(kps) > 1 and len(tds) > 1 and np.nanmin(rho) < 1.0 < np.nanmax(rho):
+                ax.contour(kps, tds, rho.T, levels=[1.0], colors=[style[sim]["color"]],
+                           linewidths=2.4 - 1.6 * i / max(1, len(sims) - 1), linestyles="-" if i % 2 == 0 else "--")
+            handles.append(Line2D([], [], color=style[sim]["color"], ls="-" if i % 2 == 0 else "--", label=sim))
+        ax.plot([params["Kp"]], [params["Td"]], "k*", ms=12)
+        if grid.get("spacing") == "log":
+            ax.set_xscale("log")
+            ax.set_yscale("log")
+        ax.set_title(f"{case}: edge of the stable region (|z|max = 1)\nlight: stable (lagrange), star: Table 3")
+        ax.set_xlabel("Kp [V/rad]")
+        ax.set_ylabel("Td [s]")
+        if col == 0:
+            ax.legend(handles=handles, fontsize=7, loc="upper right")
+    mf = stab["mf"]
+    masses = np.array(mf["mf_kg"])
+    ax = axes[1, 0]
+    off = []
+    for sim in mf["spectral_radius"]:
+        for case, ls in zip(CASES, ("-", "--", ":")):
+            v = np.array([np.nan if x is None else x for x in mf["spectral_radius"][sim][case]], dtype=float)
+            if np.nanmin(v) > 1.01:
+                off.append(f"{sim} {case}")
+                continue
+            ax.plot(masses, v, ls=ls, color=style[sim]["color"], marker=style[sim]["marker"], ms=4,
+                    label=sim if case == "free-paper" else None)
+    ax.axhline(1.0, color="k", lw=0.8)
+    ax.set_ylim(top=1.01)
+    ax.set_xlabel("frame mass mf [kg]")
+    ax.set_ylabel("spectral radius (wheel angle left out)")
+    ax.set_title("closed-loop spectral radius vs mf (- free-paper, -- free-motor, : clamped)"
+                 + (f"\nabove 1.01, not drawn: {', '.join(off)}" if off else ""), fontsize=9)
+    ax.legend(fontsize=7)
+    ax = axes[1, 1]
+    for sim in mf["gain_margin"]:
+        up = np.array([np.nan if x is None else x for x in mf["gain_margin"][sim]["free-paper"]], dtype=float)
+        low = np.array([np.nan if x is None else x for x in mf["gain_margin_low"][sim]["free-paper"]], dtype=float)
+        if np.all(np.isnan(up)):
+            continue
+        ax.semilogy(masses, up, color=style[sim]["color"], marker=style[sim]["marker"], ms=4, label=sim)
+        ax.semilogy(masses, low, color=style[sim]["color"], marker=style[sim]["marker"], ms=4, ls="--")
+    ax.axhline(1.0, color="k", lw=0.8)
+    ax.set_title("free-paper: loop-gain factors at the edge of stability vs mf\n(solid: up, dashed: down)",
+                 fontsize=9)
+    ax.set_xlabel("frame mass mf [kg]")
+    ax.legend(fontsize=7)
+    ax = axes[1, 2]
+    if "recovery_deg" in mf:
+        for case, ls in zip(CASES, ("-", "--", ":")):
+            ax.plot(masses, mf["recovery_deg"][case], ls=ls, marker="o", ms=4, label=case)
+        g = result["params"]["plant"]
+        tmax = params["tau_full_scale"]
+        hold = [math.degrees(math.asin(min(1.0, tmax / (m * g["rf"] * g["g"])))) for m in masses]
+        ax.plot(masses, hold, color="0.5", lw=0.8, label="asin(tau_max / (mf rf g))")
+        ax.set_title(f"largest initial pitch the saturated loop recovers from\n({mf['recovery_simulator']}, "
+                     f"{mf['recovery_duration_s']:g} s runs, bisection)")
+        ax.set_xlabel("frame mass mf [kg]")
+        ax.set_ylabel("phi0 [deg]")
+        ax.legend(fontsize=7)
+    else:
+        ax.set_axis_off()
+    atomic.save_figure(fig, path, dpi=90)
+    plt.close(fig)
+
+
+def _g(v: Any, fmt: str = ".3g") -> str:
+    return "—" if v is None else format(v, fmt)
+
+
+def markdown(result: Mapping[str, Any]) -> str:
+    """The Markdown fragment: the verdict table, the reference poles, the margins, the mf study and the figures."""
+    res, checks = result["results"], result["checks"]
+    h = result["h_s"]
+    lines = ["## Linearisation and stability", "",
+             f"Each simulator's one-interval map (h = {h * 1e3:g} ms, torque held) differentiated by central "
+             "differences through the plant contract, against `lagrange`'s exact zero-order-hold discretisation; "
+             "relative errors are the largest over the rows (A: each row against its change over the interval, "
+             f"rates in units of omega0 = {checks['omega0_per_s']:.3g} 1/s; B: its angles and its rates, each "
+             f"block against the reference's). A row agrees within {FACTOR:g} x (the engine's own error estimate "
+             "from its step refinement, Richardson at the registry's order + the finite difference's own error, "
+             f"from twice the perturbation + what a reset adds to one interval, from the {RESET_INTERVALS}-interval "
+             "map against the power of the one-interval map); \"worst row / bar\" is the largest ratio.", ""]
+    lines += ["| simulator | case | A rel. err | B rel. err | worst row / bar | pole err | gain margin | "
+              "phase margin | delay margin | verdict |",
+              "|---|---|---|---|---|---|---|---|---|---|"]
+    for sim, cases in res.items():
+        for key, e in cases.items():
+            c = checks["simulators"][sim][key]
+            if e["verdict"] == "failed":
+                lines.append(f"| `{sim}` | {key} | — | — | — | — | — | — | — | failed: {c.get('error', '')} |")
+                continue
+            mark = "" if c["as_expected"] else f" **(unexpected: expected {c['expected']})**"
+            known = " (known)" if c["expected"] == "flagged" and e["verdict"] == "flagged" else ""
+            lines.append(
+                f"| `{sim}` | {key} | {e['A_rel_err']:.2g} | {e['B_rel_err']:.2g} | {c['worst_err_over_bar']:.2g} | "
+                f"{_g(e.get('pole_max_abs_err'), '.2g')} | {_g(e.get('gain_margin'))} | "
+                f"{_g(e.get('phase_margin_deg'), '.3g')}{'°' if e.get('phase_margin_deg') is not None else ''} | "
+                f"{_g(None if e.get('delay_margin_s') is None else e['delay_margin_s'] * 1e3)}"
+                f"{' ms' if e.get('delay_margin_s') is not None else ''} | {e['verdict']}{known}{mark} |")
+    lines += ["", "Closed-loop poles of the reference (`lagrange` ZOH, Table 3 PD, upright):", "",
+              "| case | z | s [1/s] | w_n [rad/s] | zeta |", "|---|---|---|---|---|"]
+    for case, pls in checks["reference_poles"].items():
+        for p in pls:
+            if p["z_im"] < -1e-15:
+                continue
+            zim = abs(p["z_im"])
+            z = f"{p['z_re']:.6f}" + ("" if zim < 1e-15 else f" ± {zim:.6f}j")
+            s = "-inf (z = 0)" if p["s_re"] is None else (
+                f"{p['s_re']:.4g}" + ("" if abs(p["s_im"]) < 1e-9 else f" ± {abs(p['s_im']):.4g}j"))
+            lines.append(f"| {case} | {z} | {s} | {_g(p['wn'], '.4g')} | {_g(p['zeta'], '.3g')} |")
+    lines += ["", "The pole at z = 1 is the wheel angle (cyclic: nothing depends on it and the PD does not see it), "
+              "the one at z = 0 the second state of the controller's two-state realisation. "
+              "The gain margin is the factor by which the loop gain may rise; the plant is open-loop unstable, "
+              "so it also has a least gain: "]
+    lows = []
+    for case in CASES:
+        if "lagrange" in checks["simulators"]:
+            lows.append(f"{case} {_g(checks['simulators']['lagrange'][case].get('gain_margin_low'))}")
+    lines[-1] += ("lower gain margin of `lagrange`: " + ", ".join(lows) + ".") if lows else ""
+    pvl = checks["paper_vs_lagrange"]
+    lines += ["", "`paper` against `lagrange` at trimmed equilibria phi* (continuous linearisations, dynamic rows): "
+              + ", ".join(f"{r['phi_deg']:g}°: {r['rel_diff']:.3g}" for r in pvl)
+              + "; divided by sin² phi*: " + ", ".join(_g(r["over_sin2"], ".4g") for r in pvl if r["over_sin2"])
+              + " (zero at upright: the difference grows as sin² phi)."]
+    for sim, by_eq in checks.get("mujoco_transition_fd", {}).items():
+        if "error" in by_eq:
+            lines += ["", f"`mjd_transitionFD` for `{sim}`: {by_eq['error']}"]
+            continue
+        u = by_eq["upright"]
+        lines += ["", f"`mujoco.mjd_transitionFD` for `{sim}` (implicitfast, motor actuation, in minimal "
+                  "coordinates through the rolling Jacobian) against the plant-contract finite differences of the "
+                  f"same model: A rows within {u['A_rel_err']:.2g}, B within {u['B_rel_err']:.2g} (upright), "
+                  f"{by_eq['hanging']['A_rel_err']:.2g} and {by_eq['hanging']['B_rel_err']:.2g} (hanging); the "
+                  "soft rolling equality's own modes in the full map: "
+                  + ", ".join(f"{complex(*z):.3g}" for z in u["constraint_modes"]) + "."]
+    mf = result["stability"]["mf"]
+    ref = "lagrange" if "lagrange" in mf["spectral_radius"] else next(iter(mf["spectral_radius"]), None)
+    if ref is not None:
+        head = "| mf [kg] | " + " | ".join(f"rho {c}" for c in CASES) + " | " + " | ".join(
+            f"GM down/up {c}" for c in CASES) + (" | " + " | ".join(f"recovers {c}" for c in CASES)
+                                                 if "recovery_deg" in mf else "") + " |"
+        lines += ["", f"Against the frame mass (`{ref}`; spectral radius rho without the wheel angle: with the wheel "
+                  "free it is the wheel's rolling mode, which only its friction damps and the PD does not see; gain "
+                  "margins down/up; the largest initial pitch from which the saturated loop is back within 1 deg "
+                  f"and 10 % of it in {mf.get('recovery_duration_s', 5.0):g} s):", "", head,
+                  "|" + "---|" * (head.count("|") - 1)]
+        for i, m in enumerate(mf["mf_kg"]):
+            row = [f"{m:g}"]
+            row += [_g(mf["spectral_radius"][ref][c][i], ".5f") for c in CASES]
+            row += [f"{_g(mf['gain_margin_low'][ref][c][i])} / {_g(mf['gain_margin'][ref][c][i])}" for c in CASES]
+            if "recovery_deg" in mf:
+                row += [f"{mf['recovery_deg'][c][i]:.3g}°" for c in CASES]
+            lines.append("| " + " | ".join(row) + " |")
+    lines += ["", result["stability"]["finding"], "", "![closed-loop poles](poles.png)", "",
+              "![stability regions and the mf study](stability.png)", ""]
+    return "\n".join(lines)
