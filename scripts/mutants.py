@@ -77,6 +77,12 @@ def _copy(into: Path) -> None:
             shutil.copy2(src, into / name)
 
 
+def _install_models(copy: Path) -> None:
+    """The copy's models/ where its package looks for them (``unicycle_xval.models``, which an install maps to
+    the top-level folder): a bug in a model file must reach the copy's runs, not the checkout's models."""
+    shutil.copytree(copy / "models", copy / "src" / "unicycle_xval" / "models", dirs_exist_ok=True)
+
+
 def run(bug: Bug, *, named: bool, timeout: float) -> tuple[bool, float, str]:
     """(caught, seconds until the suite stopped, the first failing test or why not caught)."""
     with tempfile.TemporaryDirectory(prefix=f"mutant-{bug.name}-") as tmp:
@@ -88,6 +94,7 @@ def run(bug: Bug, *, named: bool, timeout: float) -> tuple[bool, float, str]:
             raise SystemExit(f"mutants.py: error: {bug.name}: {bug.old!r} occurs {text.count(bug.old)} times in "
                              f"{bug.file} (expected once): update BUGS")
         target.write_text(text.replace(bug.old, bug.new), encoding="utf-8")
+        _install_models(copy)
         env = {**os.environ, "PYTHONPATH": str(copy / "src")}
         args = [sys.executable, "-m", "pytest", "-x", "-q", "-p", "no:cacheprovider", *(bug.tests if named else ())]
         t0 = time.perf_counter()
