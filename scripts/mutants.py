@@ -5,9 +5,9 @@ test suite run against it: every one must fail the suite, and this says how long
     python scripts/mutants.py --named         # every bug, only the tests the table names (quick)
     python scripts/mutants.py --bug mujoco-step-4x --bug filter-coefficient
 
-Exit 0 when every bug is caught, 1 when one survives, 2 on bad input. The copy is a plain copy
-of src/, tests/, models/, examples/, scripts/ and pyproject.toml in a temporary folder, run with
-``PYTHONPATH=<copy>/src``, so the checkout itself is never edited.
+Exit 0 when every bug is caught, 1 when one survives, 2 on bad input. The copy is every file git tracks (as it is
+in the working tree) in a temporary folder, run with ``PYTHONPATH=<copy>/src``, so the checkout itself is never
+edited.
 """
 
 from __future__ import annotations
@@ -64,16 +64,15 @@ BUGS: tuple[Bug, ...] = (
         "    frame.mass = p.mf\n", "    frame.mass = 1.05 * p.mf\n",
         ("tests/test_mujoco_model.py", "tests/test_conformance.py")),
 )
-#: what is copied: everything the tests read
-COPIED = ("src", "tests", "models", "examples", "scripts", "docs", "pyproject.toml", "README.md")
-
-
 def _copy(into: Path) -> None:
-    for name in COPIED:
+    """Every file of the checkout as it is in the working tree (git's tracked files and the untracked ones it does
+    not ignore), so that the whole suite runs in the copy as it does here."""
+    files = subprocess.run(["git", "ls-files", "-co", "--exclude-standard"], cwd=ROOT, capture_output=True,
+                           text=True, check=True).stdout.splitlines()
+    for name in files:
         src = ROOT / name
-        if src.is_dir():
-            shutil.copytree(src, into / name, ignore=shutil.ignore_patterns("__pycache__", "*.egg-info"))
-        elif src.is_file():
+        if src.is_file():
+            (into / name).parent.mkdir(parents=True, exist_ok=True)
             shutil.copy2(src, into / name)
 
 
