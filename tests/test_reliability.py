@@ -40,6 +40,24 @@ def test_runs_are_bit_identical_in_one_process_and_across_processes(simulator, t
     assert Trajectory.read_npz(path).equals(first)
 
 
+#: what runs before the pair in test_a_pair_computes_the_same_bits_whatever_ran_before_it: the clamped closed loop and
+#: the open-loop fall, 1 s each (a solver that keeps state across resets keeps it from these)
+BEFORE = tuple(dataclasses.replace(SCENARIOS[n], duration_s=1.0) for n in ("fig14-clamped-30deg", "fig7-open-loop"))
+PAIR = dataclasses.replace(SCENARIOS["fig8-closed-loop"], duration_s=1.0)
+
+
+@pytest.mark.parametrize("simulator", list(SIMULATORS))
+def test_a_pair_computes_the_same_bits_whatever_ran_before_it(simulator):
+    """A pair's numbers (metrics, bars from the error-estimate run, diagnosis) do not depend on the scenarios that
+    ran before it in the process: every plant and twin is built for its run (Drake's contact twin kept state
+    across resets, so fig8's bar moved by 1e-4 of itself after fig7)."""
+    (alone,) = compare([PAIR], [simulator], params=DEFAULT).results
+    after = compare([*BEFORE, PAIR], [simulator], params=DEFAULT).results[-1]
+    assert after.scenario == PAIR.name
+    assert np.array_equal(after.trajectory.state, alone.trajectory.state)
+    assert after.metrics == alone.metrics and after.bars == alone.bars and after.diagnosis == alone.diagnosis
+
+
 def test_an_absurd_motor_is_stopped_and_reported_with_time_and_state():
     absurd = DEFAULT.replace(controller={"tau_full_scale": 1e7})
     with pytest.raises(SimulationFailed, match=r"lagrange on fig8-closed-loop: \|phi_dot\| = .* exceeds 1000 at t = "):

@@ -69,9 +69,8 @@ def _one_line(exc: BaseException) -> str:
 
 
 class _Plants:
-    """The plants of one comparison, each built once per parameter set (a scenario's variant is its own) and reset
-    for every scenario, closed at the end; and each one's error-estimate twin (the same plant at a coarser
-    resolution)."""
+    """The plants of one run, each built once per parameter set, and each one's error-estimate twin (the same plant
+    at a coarser resolution); closed together."""
 
     def __init__(self, options: Mapping[str, Mapping[str, Any]]) -> None:
         self.options = options  # by simulator: those of the task in hand (an ablation varies them per task)
@@ -153,24 +152,34 @@ class PairTask:
 
 
 class PairRunner:
-    """Runs pair tasks with plants built once and reset for every run (one per process)."""
+    """Runs pair tasks, every one on plants built for it alone: a plant, its error-estimate twin and the reference
+    are built afresh for each run and closed after it, so that a pair computes the same bits whatever ran before
+    it in the process (an engine's solver may keep state across resets: Drake's contact twin did, by 1e-4 of its
+    error estimate)."""
 
     def __init__(self, options: Mapping[str, Mapping[str, Any]]) -> None:
-        self.ref_plants, self.plants = _Plants(options), _Plants(options)
+        self.options = options
 
     def reference(self, name: str, scenario: Scenario, params: Params, *, verbose: bool = False) -> "_Reference":
         say = _say(f"{scenario.name} / {name} (reference)") if verbose and scenario.duration_s > LONG_RUN_S else None
-        return _reference(self.ref_plants, name, self.ref_plants.get(name, params), scenario, params, say)
+        plants = _Plants(self.options)
+        try:
+            return _reference(plants, name, plants.get(name, params), scenario, params, say)
+        finally:
+            plants.close()
 
     def run(self, task: PairTask) -> PairResult:
-        self.ref_plants.options = self.plants.options = task.options
-        ref_plant = self.ref_plants.get(task.reference, task.params)
-        return _pair(self.plants, ref_plant, task.ref, task.simulator, task.reference, task.scenario,
-                     task.sim_params, task.params, task.tolerances, verbose=task.verbose)
+        ref_plants, plants = _Plants(task.options), _Plants(task.options)
+        try:
+            ref_plant = ref_plants.get(task.reference, task.params)
+            return _pair(plants, ref_plant, task.ref, task.simulator, task.reference, task.scenario,
+                         task.sim_params, task.params, task.tolerances, verbose=task.verbose)
+        finally:
+            ref_plants.close()
+            plants.close()
 
     def close(self) -> None:
-        self.ref_plants.close()
-        self.plants.close()
+        """Nothing is kept between runs: nothing to close (kept for the callers' ``try/finally``)."""
 
 
 def _reference(plants: _Plants, name: str, plant: Plant, scenario: Scenario, params: Params,
