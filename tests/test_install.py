@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import json
 import shutil
+import site
 import subprocess
 import sys
 from pathlib import Path
@@ -17,7 +18,11 @@ ROOT = Path(__file__).resolve().parents[1]
 @pytest.fixture(scope="module")
 def venv(tmp_path_factory) -> Path:
     """A venv that sees this interpreter's packages (numpy, the engines: nothing is downloaded for them) with
-    unicycle-xval installed into it from a copy of the source tree, so the venv's own copy is the one imported."""
+    unicycle-xval installed into it from a copy of the source tree, so the venv's own copy is the one imported.
+
+    The packages are this interpreter's own site-packages, named in a ``.pth`` file of the new venv (after its
+    own): ``--system-site-packages`` would give the base interpreter's, which inside a virtual environment (the
+    README's recommendation) are not the ones installed."""
     tmp = tmp_path_factory.mktemp("install")
     src = tmp / "src"
     src.mkdir()
@@ -27,7 +32,9 @@ def venv(tmp_path_factory) -> Path:
         else:
             shutil.copy(ROOT / item, src / item)
     env = tmp / "venv"
-    subprocess.run([sys.executable, "-m", "venv", "--system-site-packages", str(env)], check=True, timeout=300)
+    subprocess.run([sys.executable, "-m", "venv", str(env)], check=True, timeout=300)
+    (site_dir,) = (env / "lib").glob("python*/site-packages")
+    (site_dir / "unicycle-xval-test-outer.pth").write_text("\n".join(site.getsitepackages()) + "\n")
     proc = subprocess.run([str(env / "bin" / "python"), "-m", "pip", "install", "-q", "--no-deps", str(src)],
                           capture_output=True, text=True, timeout=600)
     assert proc.returncode == 0, proc.stderr
