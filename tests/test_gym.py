@@ -165,6 +165,21 @@ def test_renders_rgb_array_where_egl_works():
     assert out.returncode == 0 and "rendered" in out.stdout, out.stderr
 
 
+def test_renders_headless_with_no_variable_set():
+    """The package's one rendering policy (as the report's video): with MUJOCO_GL unset the environment finds an
+    offscreen context by itself (EGL, else OSMesa), check_env's render checks included, and leaves MUJOCO_GL unset."""
+    from conftest import require_that
+
+    from unicycle_xval.report import animate
+
+    require_that(animate.available() is None, what=f"an offscreen OpenGL context ({animate.available()})")
+    env = {k: v for k, v in os.environ.items() if k != "MUJOCO_GL"}
+    code = textwrap.dedent(_RENDER) + "import os; print(os.environ.get('MUJOCO_GL'))\n"
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=300, env=env,
+                         check=False)
+    assert out.returncode == 0 and out.stdout.split()[-2:] == ["rendered", "None"], out.stderr
+
+
 def test_without_an_opengl_context_only_render_fails():
     """MUJOCO_GL=disable: MuJoCo loads no GL at all. The environment builds, resets and steps; render() raises a
     RuntimeError that says what to set."""

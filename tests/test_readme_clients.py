@@ -46,15 +46,15 @@ def test_every_marked_block_is_found():
     assert {name.split("-")[0] for name in examples()} <= set(NEEDS)
 
 
-def _egl_or_skip() -> dict[str, str]:
-    env = {**os.environ, "MUJOCO_GL": "egl"}
-    probe = subprocess.run([sys.executable, "-c", "from mujoco.egl import GLContext; GLContext(8, 8).make_current()"],
-                           capture_output=True, text=True, timeout=120, env=env, check=False)
+def _headless() -> dict[str, str]:
+    """The environment without MUJOCO_GL (the example sets none: the package finds an offscreen context itself);
+    a machine with no offscreen context at all fails under CI and skips elsewhere."""
     from conftest import require_that
 
-    require_that(probe.returncode == 0, what="an EGL OpenGL context (MUJOCO_GL=egl needs libEGL, e.g. Mesa's): "
-                 + (probe.stderr.strip().splitlines() or ["?"])[-1])
-    return env
+    from unicycle_xval.report import animate
+
+    require_that(animate.available() is None, what=f"an offscreen OpenGL context ({animate.available()})")
+    return {k: v for k, v in os.environ.items() if k != "MUJOCO_GL"}
 
 
 def _pytest_command(code: str) -> list[str]:
@@ -71,7 +71,7 @@ def test_the_example_runs(name, tmp_path):
     kind = name.split("-")[0]
     for module in NEEDS[kind]:
         require(module)
-    env = _egl_or_skip() if name == "gym-render" else dict(os.environ)
+    env = _headless() if name == "gym-render" else dict(os.environ)
     env.pop("PYTEST_ADDOPTS", None)
     if kind == "pytest":
         args = _pytest_command(code)

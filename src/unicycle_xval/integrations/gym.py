@@ -47,9 +47,10 @@ and rate, less a little for the effort. **Termination**: ``|phi|`` beyond ``term
 asin(tau_full_scale / (mf g rf)) (42.8 deg for Table 1), past which the saturated motor cannot hold the frame
 against gravity even at rest; or a non-finite state. **Truncation**: the registered 5000 steps.
 
-**Rendering**: ``render_mode="rgb_array"`` (or ``"depth_array"``) renders offscreen with MuJoCo's OpenGL:
-``MUJOCO_GL=egl`` works without a display. The context is made at the first :meth:`render`, so construction,
-reset and step never need one; without one :meth:`render` raises a ``RuntimeError`` saying what to set. The ideal
+**Rendering**: ``render_mode="rgb_array"`` (or ``"depth_array"``) renders offscreen with MuJoCo's OpenGL, found by
+the package's one policy (:func:`unicycle_xval.report.animate.backend`, as for the report's video): the user's
+``MUJOCO_GL``, else EGL, else OSMesa, so no variable is needed without a display. The context is made at the first
+:meth:`render`, so construction, reset and step never need one; without one :meth:`render` raises a ``RuntimeError`` saying what to set. The ideal
 rolling model has no floor (the robot file holds none and the suite adds none); a floor is drawn at z = 0 as a
 decoration, which does not touch the physics.
 
@@ -84,6 +85,7 @@ from gymnasium.envs.mujoco.mujoco_env import MujocoEnv
 from ..core.controller import PDController
 from ..engines import planar
 from ..engines.mujoco_model import DEFAULT_TIMESTEP, build_model, model_path, rolling_radius
+from ..report import animate
 from ..core.params import DEFAULT, Params, load_params
 from ..core.plant import steps_per_interval
 from ..core.scenarios import Scenario
@@ -280,14 +282,20 @@ class MicycleBalanceEnv(MujocoEnv):
                                   "render_mode='rgb_array'")
             return None
         renderer = self.mujoco_renderer
+        given = os.environ.get("MUJOCO_GL")
         try:
+            if given is None:  # the package's policy (report.animate.backend): EGL, else OSMesa, as for the video
+                os.environ["MUJOCO_GL"] = animate.backend()
             viewer = renderer._get_viewer(render_mode=self.render_mode)
         except Exception as exc:  # no OpenGL backend or context: only rendering needs one
             raise RuntimeError(
                 f"{ENV_ID}: cannot render {self.render_mode!r}: no OpenGL context "
-                f"(MUJOCO_GL={os.environ.get('MUJOCO_GL', '<unset>')}; {type(exc).__name__}: "
-                f"{' '.join(str(exc).split())}). Offscreen rendering without a display needs MUJOCO_GL=egl "
-                "(or osmesa with libOSMesa installed), set before mujoco is imported") from exc
+                f"(MUJOCO_GL={given or '<unset>'}; {type(exc).__name__}: {' '.join(str(exc).split())}). "
+                "Offscreen rendering without a display needs MUJOCO_GL=egl (libEGL, e.g. Mesa's) or "
+                "MUJOCO_GL=osmesa (libOSMesa); unset, the first of them that works is used") from exc
+        finally:
+            if given is None:
+                os.environ.pop("MUJOCO_GL", None)  # the process's environment as the user left it
         viewer.make_context_current()  # another env's viewer may have taken (or freed) the current context
         viewer.vopt.geomgroup[3] = 1  # the tyre (group 3, as MuJoCo Menagerie puts collision geoms)
         viewer.cam.lookat[0] = self.data.qpos[self._qadr["slide_x"]]  # follow the axle along the floor

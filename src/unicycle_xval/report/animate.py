@@ -68,16 +68,36 @@ def _backends() -> list[str]:
 
 def _gl_context(width: int, height: int) -> Any:
     """A current offscreen OpenGL context, from the first backend that gives one."""
+    return _first_context(width, height)[1]
+
+
+def _first_context(width: int, height: int) -> tuple[str, Any]:
     errors = []
     for backend in _backends():
         try:
             module = importlib.import_module(f"mujoco.{backend}")
             ctx = module.GLContext(width, height)
             ctx.make_current()
-            return ctx
+            return backend, ctx
         except Exception as exc:  # noqa: BLE001 - any backend failure means: try the next one
             errors.append(f"{backend}: {_one_line(exc)}")
     raise RenderUnavailable("no OpenGL context (" + "; ".join(errors) + ")")
+
+
+_BACKEND: dict[str, str] = {}
+
+
+def backend() -> str:
+    """The package's one rendering policy, for any client that makes its own context (the Gymnasium environment):
+    the name of the first GL backend that gives an offscreen context, the user's ``MUJOCO_GL`` first, then EGL,
+    then OSMesa; :class:`RenderUnavailable` (one line, each backend's reason) when none does. Probed once per
+    process (a 16 x 16 context, freed)."""
+    key = os.environ.get("MUJOCO_GL", "")
+    if key not in _BACKEND:
+        name, ctx = _first_context(16, 16)
+        ctx.free()
+        _BACKEND[key] = name
+    return _BACKEND[key]
 
 
 def _writer(suffix: str) -> None:
