@@ -12,7 +12,8 @@ import numpy as np
 import pytest
 
 from unicycle_xval.studies.claims.common import CLAIM_KEYS, CLAIM_VERDICTS, lower_gain_margin
-from unicycle_xval.studies.claims import CLAIMS, paper_claims, table_rows, to_text
+from unicycle_xval.studies.claims import CLAIMS, paper_claims, rider_masses, table_rows, to_text
+from unicycle_xval.studies.claims.open_questions import rider_mass_claim
 from unicycle_xval.analysis import linearise
 from unicycle_xval.judge.compare import compare
 from unicycle_xval.core.loop import simulate
@@ -239,6 +240,28 @@ def test_rider_mass_does_not_improve_stability(comparison):
     angle = next(d for d in c["details"] if d["quantity"].startswith("largest initial tilt"))["values"]
     assert 40 < angle["mf = 15 kg"] < 45  # docs/analyses.md's "up to about 43 deg"
     assert angle["mf = 85 kg"] < angle["mf = 15 kg"]
+
+
+def test_the_rider_masses_are_relative_to_the_frame():
+    """Table 1's 20, 40 and 70 kg riders on its 15 kg frame, exactly; on a 2.5 kg frame the same multiples."""
+    assert rider_masses(15.0) == (15.0, 35.0, 55.0, 85.0)
+    assert rider_masses(2.5) == pytest.approx((2.5, 2.5 * 7 / 3, 2.5 * 11 / 3, 2.5 * 17 / 3))
+
+
+#: the small unicycle a user tried (issue 25): a 70 kg rider on its 2.5 kg frame is a plant the reference refuses
+SMALL = DEFAULT.replace(plant={"rw": 0.08, "rf": 0.12, "mw": 0.8, "mf": 2.5, "If": 0.012, "Iw": 0.0026,
+                               "mu_phi": 0.2, "mu_theta": 0.01}, controller={"Kp": 100.0, "tau_full_scale": 5.0})
+
+
+def test_a_rider_mass_the_reference_cannot_resolve_is_not_checkable_not_unrecovered():
+    with pytest.raises(ValueError, match="sub-steps"):
+        make_plant("lagrange", SMALL.replace(plant={"mf": 72.5}))
+    c = rider_mass_claim(SMALL, extras=(0.0, 70.0))
+    tilt = next(d for d in c["details"] if d["quantity"].startswith("largest initial tilt"))["values"]
+    assert tilt["mf = 72.5 kg"] is None and tilt["mf = 2.5 kg"] > 45  # the small frame itself recovers
+    assert "Not checkable at `mf = 72.5 kg`" not in c["explanation"]  # the key is named as it is, without quotes
+    assert "Not checkable at mf = 72.5 kg (plant: its fastest time scale" in c["explanation"]
+    assert c["values"]["mf = 72.5 kg"] > 0  # the linear margin needs no run: it is still there
 
 
 # --- the equations --------------------------------------------------------------------------------------------

@@ -227,18 +227,19 @@ def recovery_run(params: Params, case: str | Case, phi0: float, *, duration_s: f
     """The one recovery criterion, with the run it judged: whether the saturated PD loop brings the ``lagrange``
     plant back upright from ``phi0`` [rad] (|phi| never past 90 deg and, over the last 10 %, within 1 deg (the
     sweep's band) and within 10 % of |phi0|, so that a slow divergence from a small angle, which stays under 1 deg
-    for a few seconds, is not taken for a recovery), and the pitch [rad] at each sample (None: the run failed)."""
+    for a few seconds, is not taken for a recovery), and the pitch [rad] at each sample (None: the run failed).
+    A plant the reference cannot resolve is no failed recovery: the reference's ``ValueError`` is raised."""
     from ..core.loop import SimulationFailed, simulate
     from ..core.scenarios import Scenario
 
     case = CASES[case] if isinstance(case, str) else case
     scenario = Scenario(f"recovery-{case.name}", "", phi0, control=True, clamped=case.clamped,
                         actuation=case.actuation, duration_s=duration_s)
-    try:
-        with make_plant("lagrange", params) as plant:
+    with make_plant("lagrange", params) as plant:  # a plant the reference cannot resolve: its ValueError, raised
+        try:
             phi = simulate(plant, scenario, params).phi
-    except (SimulationFailed, ValueError):
-        return False, None
+        except (SimulationFailed, ValueError):
+            return False, None
     tail = phi[int(0.9 * len(phi)):]
     band = min(STABLE_BAND_RAD, 0.1 * abs(phi0))
     return bool(np.max(np.abs(phi)) < FALLEN_RAD and np.max(np.abs(tail)) < band), phi

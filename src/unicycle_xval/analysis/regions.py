@@ -83,7 +83,11 @@ def _mf_task(simulators: Sequence[str], params: Params, mf: float, recovery: boo
                                    "dominant_zeta": _dominant_zeta(z, CASES[c], ctrl.dt),
                                    "slowest_mode": slowest_mode(A, B, p, c)}
     if recovery:
-        out["recovery_deg"] = {c: recovery_angle(p, c, duration_s=duration_s) for c in CASES}
+        for c in CASES:
+            try:
+                out["recovery_deg"][c] = recovery_angle(p, c, duration_s=duration_s)
+            except ValueError:  # the reference cannot resolve this frame mass: no recovery figure
+                out["recovery_deg"][c] = None
     return out
 
 
@@ -160,8 +164,9 @@ def _mf_finding(mf: Mapping[str, Any], params: Params) -> str:
             if later:
                 text += f", no oscillating pair from {min(later):g} kg (overdamped)"
         if "recovery_deg" in mf:
-            rec = mf["recovery_deg"][case]
-            text += f", recovery from {rec[0]:.3g} deg to {rec[-1]:.3g} deg"
+            rec = [r for r in mf["recovery_deg"][case] if r is not None]  # None: the reference refused that mass
+            if rec:
+                text += f", recovery from {rec[0]:.3g} deg to {rec[-1]:.3g} deg"
         parts.append(text)
     return ("The paper expects a heavier rider to improve stability (\"the effect of the feedback is diminished, "
             "which is equivalent to smaller gains\"). Linearised, the feedback is indeed weaker against gravity, "

@@ -178,7 +178,8 @@ def plot_stability(result: Mapping[str, Any], path: Path) -> None:
     ax = axes[1, 2]
     if "recovery_deg" in mf:
         for case, ls in zip(CASES, ("-", "--", ":")):
-            ax.plot(masses, mf["recovery_deg"][case], ls=ls, marker="o", ms=4, label=case)
+            rec = [math.nan if v is None else v for v in mf["recovery_deg"][case]]  # None: refused by the reference
+            ax.plot(masses, rec, ls=ls, marker="o", ms=4, label=case)
         g = result["params"]["plant"]
         tmax = params["tau_full_scale"]
         hold = [math.degrees(math.asin(min(1.0, tmax / (m * g["rf"] * g["g"])))) for m in masses]
@@ -280,7 +281,7 @@ def markdown(result: Mapping[str, Any]) -> str:
             row += [_g(mf["spectral_radius"][ref][c][i], ".5f") for c in CASES]
             row += [f"{_g(mf['gain_margin_low'][ref][c][i])} / {_g(mf['gain_margin'][ref][c][i])}" for c in CASES]
             if "recovery_deg" in mf:
-                row += [f"{mf['recovery_deg'][c][i]:.3g}°" for c in CASES]
+                row += [f"{_g(mf['recovery_deg'][c][i])}°" for c in CASES]
             lines.append("| " + " | ".join(row) + " |")
     lines += ["", result["stability"]["finding"], "", "![closed-loop poles](poles.png)", "",
               "![stability regions and the mf study](stability.png)", ""]

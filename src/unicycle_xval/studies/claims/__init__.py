@@ -34,13 +34,14 @@ from __future__ import annotations
 from typing import Any, Callable, Iterable, Mapping, Sequence
 
 from ...judge.results import Comparison
-from .common import CLAIM_KEYS, CLAIM_VERDICTS, RIDER_EXTRA_KG, _fmt, lower_gain_margin
+from .common import CLAIM_KEYS, CLAIM_VERDICTS, RIDER_EXTRA_THIRDS, _fmt, lower_gain_margin, rider_masses
 from .equations import _equations_verified, _theta_relative
 from .open_questions import _coulomb_holds, _delay_overshoot, _rider_mass, rider_mass_claim, rider_mass_not_run
 from .responses import _highly_damped, _little_difference, _minimal_overshoot, _rest_inverted, _starts_saturated
 
-__all__ = ["CLAIMS", "CLAIM_KEYS", "CLAIM_VERDICTS", "RIDER_EXTRA_KG", "ClaimsSection", "VERDICT_COLOURS",
-           "lower_gain_margin", "paper_claims", "rider_mass_claim", "rider_mass_not_run", "table_rows", "to_text"]
+__all__ = ["CLAIMS", "CLAIM_KEYS", "CLAIM_VERDICTS", "RIDER_EXTRA_THIRDS", "ClaimsSection", "VERDICT_COLOURS",
+           "lower_gain_margin", "paper_claims", "rider_mass_claim", "rider_mass_not_run", "rider_masses", "table_rows",
+           "to_text"]
 
 #: The scenarios the claims read beyond the paper's figures (those the suite has: the non-ideal plant's).
 CLAIM_SCENARIOS: tuple[str, ...] = ("fig14-imu-delay", "fig9-unpowered-hold", "fig9-unpowered-topple")
@@ -62,11 +63,12 @@ CLAIMS: dict[str, Callable[..., dict[str, Any]]] = {
 
 
 def paper_claims(comparison: Comparison, *, only: Iterable[str] | None = None,
-                 rider_extra_kg: Sequence[float] = RIDER_EXTRA_KG, recovery: bool = True,
+                 rider_extra_kg: Sequence[float] | None = None, recovery: bool = True,
                  computed: Mapping[str, Mapping[str, Any]] | None = None) -> list[dict[str, Any]]:
     """Every claim of :data:`CLAIMS` (or those named in ``only``) checked against ``comparison``.
 
-    ``rider_extra_kg``: the masses added to the frame for the rider claim; ``recovery``: also find, by bisection
+    ``rider_extra_kg``: the masses added to the frame for the rider claim [kg] (default: relative to the frame,
+    :func:`rider_masses`); ``recovery``: also find, by bisection
     with short ``lagrange`` runs (about a second in all), the largest tilt the saturated loop recovers from at each
     mass (False: the linear margins only). A claim whose scenarios or simulators the comparison lacks is "not
     checkable", with the reason. ``computed``: claims already checked elsewhere (id -> claim, e.g.

@@ -45,8 +45,16 @@ MORE_OVERSHOOT_FRACTION, MORE_OVERSHOOT_DEG = 0.10, 0.01
 HOLD_DEG = 1.0
 #: ... while without the hold it "topples": it leaves by more than 45 deg.
 TOPPLE_DEG = 45.0
-#: Rider masses added to the frame for the rider claim [kg]: none (Table 1), then up to a 70 kg rider.
-RIDER_EXTRA_KG = (0.0, 20.0, 40.0, 70.0)
+#: Rider masses added to the frame for the rider claim, in thirds of the frame's own mass: none, then 4/3, 8/3 and
+#: 14/3 mf (on Table 1's 15 kg frame a 20, 40 and 70 kg rider), so that the claim means the same on any unicycle
+#: (a 70 kg rider on a 2.5 kg frame is a plant the reference cannot resolve).
+RIDER_EXTRA_THIRDS = (0, 4, 8, 14)
+
+
+def rider_masses(mf: float) -> tuple[float, ...]:
+    """The frame masses of the rider claim [kg] for a frame of ``mf`` [kg]: mf (1 + k/3) for k in
+    :data:`RIDER_EXTRA_THIRDS` (exact on Table 1: 15, 35, 55, 85 kg)."""
+    return tuple(mf + mf * k / 3 for k in RIDER_EXTRA_THIRDS)
 
 _DEG = 180.0 / math.pi
 

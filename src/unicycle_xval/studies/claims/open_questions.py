@@ -13,9 +13,9 @@ from ...analysis.closedloop import RECOVERY_RESOLUTION_DEG, RECOVERY_RUN_S, reco
 from ...core.params import Params
 from ...judge.results import Comparison
 from .common import (
-    _DEG, HOLD_DEG, MORE_OVERSHOOT_DEG, MORE_OVERSHOOT_FRACTION, RIDER_EXTRA_KG, TOPPLE_DEG, _claim, _duration,
+    _DEG, HOLD_DEG, MORE_OVERSHOOT_DEG, MORE_OVERSHOOT_FRACTION, TOPPLE_DEG, _claim, _duration,
     _figures, _fmt, _list, _missing, _not_checkable, _params_of, _runs, _spectral_radius, _verdict_by_reference,
-    lower_gain_margin)
+    lower_gain_margin, rider_masses)
 
 
 def _rider_mass(comparison: Comparison, extras: Sequence[float], recovery: bool) -> dict[str, Any]:
@@ -35,13 +35,17 @@ def rider_mass_not_run(why: str) -> dict[str, Any]:
     return _not_checkable(*_RIDER, why)
 
 
-def rider_mass_claim(base: Params, extras: Sequence[float] = RIDER_EXTRA_KG, recovery: bool = True
+def rider_mass_claim(base: Params, extras: Sequence[float] | None = None, recovery: bool = True
                      ) -> dict[str, Any]:
     """The rider-mass claim, which needs only the parameters (no trajectory of the run): the slowest claim (the
-    recovery bisection, about 3 s), so that a run may compute it on another core while it draws its report."""
+    recovery bisection, about 7 s), so that a run may compute it on another core while it draws its report.
+
+    ``extras``: the masses added to the frame [kg] (default: :func:`rider_masses`, relative to the frame in use).
+    A mass whose plant the reference cannot resolve has no recovery figure (None), and says why."""
     cid, claim, where, quantity = _RIDER
-    masses = [base.plant.mf + e for e in extras]
+    masses = rider_masses(base.plant.mf) if extras is None else [base.plant.mf + e for e in extras]
     margin, margin_free, rho, decay, angle, small_over = {}, {}, {}, {}, {}, {}
+    refused: dict[str, str] = {}
     for mf in masses:
         key = f"mf = {mf:g} kg"
         params = base.replace(plant={"mf": mf})
@@ -50,8 +54,13 @@ def rider_mass_claim(base: Params, extras: Sequence[float] = RIDER_EXTRA_KG, rec
         margin_free[key] = lower_gain_margin(params, clamped=False)
         decay[key] = -math.log(rho[key]) / params.controller.dt
         if recovery:
-            angle[key] = recovery_angle(params, "free-paper")
-            ok, phi = recovery_run(params, "free-paper", math.radians(5.0))
+            try:
+                angle[key] = recovery_angle(params, "free-paper")
+                ok, phi = recovery_run(params, "free-paper", math.radians(5.0))
+            except ValueError as exc:  # the reference refuses this plant: not checkable, not "no recovery"
+                refused[key] = " ".join(str(exc).split())
+                angle[key] = small_over[key] = None
+                continue
             small_over[key] = (max(0.0, float(-np.min(phi))) * _DEG) if ok and phi is not None else None
     keys = list(margin)
 
@@ -90,8 +99,11 @@ def rider_mass_claim(base: Params, extras: Sequence[float] = RIDER_EXTRA_KG, rec
                    + (" (below 1: unstable as tuned)" if margin[last] < 1 else "")
                    + f", the decay rate from {decay[first]:.3g} to {decay[last]:.3g} 1/s")
     if recovery:
-        explanation += f", the recoverable tilt from {angle[first]:.3g}° to {angle[last]:.3g}°"
+        explanation += f", the recoverable tilt from {_fmt(angle[first])}° to {_fmt(angle[last])}°"
     explanation += (". " + ("Falling: " + ", ".join(worse) + "." if worse else "None of them falls."))
+    if refused:
+        explanation += (" Not checkable at " + "; ".join(f"{k} ({why})" for k, why in refused.items())
+                        + ": the recovery there is not judged.")
     if recovery and any(v is not None for v in small_over.values()):
         explanation += (" The overshoot past upright from 5° (where recovered; — where not) is "
                         + _list(small_over, "°", ".2g")

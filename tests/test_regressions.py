@@ -1,0 +1,37 @@
+"""The unicycles that once broke a run (``examples/regressions/*.toml``, each saying what broke): each runs through
+the command line to a complete report. fig8-closed-loop at full length brings in every report extra, the
+rider-mass claim's own runs included."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import pytest
+
+from unicycle_xval.cli.compare import main
+from unicycle_xval.core.params import load_params
+from unicycle_xval.studies.claims import CLAIMS, rider_masses
+
+REGRESSIONS = sorted((Path(__file__).resolve().parents[1] / "examples" / "regressions").glob("*.toml"))
+
+
+def test_there_are_regression_cases():
+    assert REGRESSIONS
+
+
+@pytest.mark.parametrize("path", REGRESSIONS, ids=[p.stem for p in REGRESSIONS])
+def test_a_regression_case_gives_a_complete_report(path, tmp_path, capsys):
+    out = tmp_path / "rep"
+    code = main(["--params", str(path), "--simulator", "lagrange", "--simulator", "paper", "--scenario",
+                 "fig8-closed-loop", "--no-video", "--jobs", "1", "--out", str(out), "--quiet"])
+    assert code in (0, 1), capsys.readouterr().err
+    assert (out / "report.html").is_file() and (out / "report.md").is_file()
+    summary = json.loads((out / "summary.json").read_text())
+    assert {(r["scenario"], r["simulator"]) for r in summary["results"]} == {
+        ("fig8-closed-loop", "lagrange"), ("fig8-closed-loop", "paper")}
+    claims = {c["id"]: c for c in summary["paper_claims"]}
+    assert set(claims) == set(CLAIMS) and all(c["explanation"] for c in claims.values())
+    rider = claims["rider-mass-improves-stability"]  # its own runs, on this unicycle's own scale
+    assert rider["verdict"] != "not checkable"
+    assert set(rider["values"]) == {f"mf = {m:g} kg" for m in rider_masses(load_params(path).plant.mf)}
