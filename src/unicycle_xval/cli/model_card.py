@@ -12,9 +12,10 @@ from ..core.params import ParameterError, load_params
 from ..judge.config import model_cards
 from .common import BadInput, Parser
 
-DESCRIPTION = """Read a model file (MJCF or URDF, the formats of unicycle_xval.core.formats) as the engine compiles it and print its model card: the planar
-parameters it holds next to the reference's (--params, Table 1 by default), every difference, what the analytic
-model cannot represent, and what the suite imposes when it simulates the file. Nothing is simulated."""
+DESCRIPTION = """Read a model file (any format of unicycle_xval.core.formats: MJCF, URDF) as the engine compiles it
+and print its model card: the planar parameters it holds next to the reference's (--params, Table 1 by default),
+every difference, what the analytic model cannot represent, and what the suite imposes when it simulates the file.
+Nothing is simulated."""
 
 
 def main(argv: Sequence[str] | None = None, prog: str = "model_card.py") -> int:
