@@ -134,9 +134,12 @@ def test_an_interrupt_leaves_the_previous_report_and_no_worker(env, tmp_path, si
                      "--out", str(out), "--quiet")
     assert first.returncode == 0, first.stderr
     before = _tree(out)
+    # As from a terminal: Ctrl-C is not ignored in the run, whatever the test runner's own disposition (a test
+    # runner started in the background by a non-interactive shell ignores SIGINT, and every child inherits that).
     proc = subprocess.Popen([sys.executable, "scripts/compare.py", "--simulator", "hangs", "--simulator", "lagrange",
                              "--scenario", "small-angle-5deg", "--jobs", "2", "--out", str(out), "--quiet"],
-                            cwd=ROOT, env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+                            cwd=ROOT, env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                            preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
     deadline = time.monotonic() + 60
     while len(_children(proc.pid)) < 2 and time.monotonic() < deadline:  # both workers started
         time.sleep(0.2)
