@@ -14,7 +14,6 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from lxml import etree
 
 from unicycle_xval.report import build, document, plots, provenance
 from unicycle_xval.judge.compare import compare
@@ -41,6 +40,9 @@ def written(comparison, tmp_path_factory):
 
 def _parse(path: Path):
     """report.html parsed strictly: a mis-nested or unclosed tag is an error."""
+    from conftest import require
+
+    etree = require("lxml.etree", why="the strict HTML parser of the report's checks")
     return etree.fromstring(path.read_bytes(), etree.HTMLParser(recover=False, encoding="utf-8"))
 
 

@@ -46,7 +46,8 @@ _MATRIX = pytest.StashKey["object"]()
 
 def require(module: str, reason: str | None = None) -> ModuleType:
     """``module``, imported. Missing: a skip with ``reason`` (or one naming the module), except where the
-    environment variable ``CI`` is set, where a declared test dependency must be there, so the test fails."""
+    environment variable ``CI`` is set, where a declared test dependency must be there, so the test fails. Called
+    in a test or at a test module's top (then the whole module skips)."""
     try:
         return importlib.import_module(module)
     except ImportError as exc:
@@ -54,7 +55,7 @@ def require(module: str, reason: str | None = None) -> ModuleType:
         if os.environ.get("CI"):
             pytest.fail(f"{why} ({type(exc).__name__}: {exc}); under CI (CI is set) a test dependency must be "
                         "installed: pip install -e '.[test]'", pytrace=False)
-        pytest.skip(f"{why} ({exc})")
+        pytest.skip(f"{why} ({exc})", allow_module_level=True)
 
 
 def pytest_addoption(parser: pytest.Parser) -> None:
