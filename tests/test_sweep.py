@@ -133,20 +133,17 @@ def test_sweep_bad_input(tmp_path, args, message):
     assert proc.returncode == 2 and message in proc.stderr and proc.stderr.count("\n") == 1, proc.stderr
 
 
-def test_a_cached_plant_is_never_reused_for_other_model_parameters():
-    """The per-worker plant cache is keyed on everything but the gains: a torque-range sweep must give the same
-    rows whether the points run in a warm worker or each in a fresh one."""
-    from unicycle_xval.studies import sweep
-
-    config = SweepConfig(("mujoco",), scenario="fig8-closed-loop-motor", duration_s=0.3, params=DEFAULT)
-    points = grid([30.0], tau_full_scale=[30.0, 60.0])
-    warm = run_sweep(config, points)
-    fresh = []
-    for p in points:
-        sweep._PLANTS.clear()
-        fresh += run_sweep(config, [p])
-    assert _same(warm, fresh)
-    assert warm[1]["mujoco.max_abs_phi_err_deg"] < 1e-4
+def test_a_row_does_not_depend_on_the_points_before_it():
+    """Every run is on a plant built for it: two pitches and two torque ranges (a model parameter) give the same rows
+    in one worker, point after point, as each point alone (an engine may keep solver state across resets: Drake's
+    contact plant did in the comparison's estimate runs)."""
+    config = SweepConfig(("mujoco", "drake-contact"), scenario="fig8-closed-loop-motor", duration_s=0.3,
+                         params=DEFAULT)
+    points = grid([30.0, 10.0], tau_full_scale=[30.0, 60.0])
+    together = run_sweep(config, points)
+    alone = [row for p in points for row in run_sweep(config, [p])]
+    assert _same(together, alone)
+    assert together[1]["mujoco.max_abs_phi_err_deg"] < 1e-4
 
 
 @pytest.mark.parametrize("args, message", [

@@ -25,7 +25,7 @@ from ..analysis.closedloop import FALLEN_RAD, STABLE_BAND_RAD
 from ..core import atomic
 from ..core.loop import SimulationFailed, simulate
 from ..core.params import ParameterError, Params
-from ..core.plant import Plant
+from ..core.trajectory import Trajectory
 from ..core.scenarios import SCENARIOS, Scenario
 from ..core.simulators import make_plant
 from ..judge.metrics import error_metrics
@@ -91,20 +91,11 @@ def random_sample(n: int, *, seed: int, phi0_deg: tuple[float, float],
             for i in range(n)]
 
 
-# One plant per (simulator, parameters but the gains) per worker process: an engine model and its data are built
-# once and reset for each run (MuJoCo: one MjModel/MjData per worker). The gains Kp, Td, Tf are the loop's alone;
-# everything else (plant, control rate, torque range) may shape an engine's model, so it is part of the key.
-_PLANTS: dict[tuple[str, Params], Plant] = {}
-
-
-def _plant(simulator: str, params: Params) -> Plant:
-    model_params = Params(params.plant, dataclasses.replace(params.controller, Kp=0.0, Td=0.0, Tf=0.0))
-    key = (simulator, model_params)
-    if key not in _PLANTS:
-        _PLANTS[key] = make_plant(simulator, params)
-    plant = _PLANTS[key]
-    plant.params = params
-    return plant
+def _run(simulator: str, scenario: Scenario, params: Params) -> Trajectory:
+    """One run on a plant built for it and closed after it, so that a row does not depend on the points that ran
+    before it in the worker (an engine's solver may keep state across resets, as Drake's contact twin did)."""
+    with make_plant(simulator, params) as plant:
+        return simulate(plant, scenario, params)
 
 
 def _stabilised(phi: np.ndarray) -> bool:
@@ -119,7 +110,7 @@ def run_point(config: SweepConfig, point: SweepPoint) -> dict[str, Any]:
     row: dict[str, Any] = {"index": point.index, "phi0_deg": math.degrees(point.phi0_rad)}
     row.update({k: v for k, v in point.overrides})
     try:
-        ref = simulate(_plant(config.reference, params), scenario, params)
+        ref = _run(config.reference, scenario, params)
         row[f"{config.reference}.stabilised"] = _stabilised(ref.phi)
     except (SimulationFailed, ValueError):  # diverged, or an engine refused this point's parameters
         row[f"{config.reference}.stabilised"] = False
@@ -128,7 +119,7 @@ def run_point(config: SweepConfig, point: SweepPoint) -> dict[str, Any]:
         if sim == config.reference:
             continue
         try:
-            traj = simulate(_plant(sim, params), scenario, params)
+            traj = _run(sim, scenario, params)
         except (SimulationFailed, ValueError):
             row.update({f"{sim}.max_abs_phi_err_deg": math.nan, f"{sim}.max_abs_x_err_m": math.nan,
                         f"{sim}.stabilised": False, f"{sim}.failed": True})
