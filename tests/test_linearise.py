@@ -376,3 +376,17 @@ def test_the_lqr_controller_holds_the_lagrange_plant_upright_from_10_deg():
 def test_a_wrong_gain_is_refused():
     with pytest.raises(ValueError, match="K: must be 1 x 4"):
         lqr.LQRController(DEFAULT, K=np.ones(3))
+
+
+def test_the_stability_study_scales_with_the_unicycle():
+    """Table 1's grid and frame masses on Table 1; on a unicycle a sixth as heavy with half the motor, the masses
+    are the same multiples of its frame, and the Kp axis moves with its static edge mf rf g / k_t (checked by hand
+    here: the least Kp at which the linearised clamped loop is statically stable)."""
+    assert regions.scaled_mf_values(DEFAULT) == regions.MF_VALUES
+    assert regions.scaled_kp_axis(DEFAULT) == regions.KP_AXIS and regions.scaled_td_axis(DEFAULT) == regions.TD_AXIS
+    small = DEFAULT.replace(plant={"mf": 2.5}, controller={"tau_full_scale": 15.0, "rate_hz": 500.0})
+    assert regions.scaled_mf_values(small) == pytest.approx([m * 2.5 / 15.0 for m in regions.MF_VALUES])
+    edge = 2.5 * DEFAULT.plant.rf * DEFAULT.plant.g / (15.0 / 100.0)  # V/rad
+    lo, hi, n = regions.scaled_kp_axis(small)
+    assert lo < edge < hi and lo == pytest.approx(30.0 * edge / 147.15) and n == regions.KP_AXIS[2]
+    assert regions.scaled_td_axis(small)[:2] == pytest.approx((2e-4, 20.0))  # with the 2 ms control interval

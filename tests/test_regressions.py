@@ -1,6 +1,8 @@
-"""The unicycles that once broke a run (``examples/regressions/*.toml``, each saying what broke): each runs through
-the command line to a complete report. fig8-closed-loop at full length brings in every report extra, the
-rider-mass claim's own runs included."""
+"""The unicycles that once broke a run (``examples/regressions/*.toml``, each saying what broke).
+
+A parameter file runs through the command line to a complete report (fig8-closed-loop at full length brings in
+every report extra, the rider-mass claim's own runs included); a fuzzer's case (``fuzz-*.toml``, with its
+``[fuzz]`` table) is replayed through the fuzzer's properties, which must find nothing."""
 
 from __future__ import annotations
 
@@ -10,14 +12,30 @@ from pathlib import Path
 import pytest
 
 from unicycle_xval.cli.compare import main
+from unicycle_xval.cli.draws import read_case
+from unicycle_xval.cli.fuzzcheck import check
 from unicycle_xval.core.params import load_params
 from unicycle_xval.studies.claims import CLAIMS, rider_masses
 
-REGRESSIONS = sorted((Path(__file__).resolve().parents[1] / "examples" / "regressions").glob("*.toml"))
+FOLDER = Path(__file__).resolve().parents[1] / "examples" / "regressions"
+REGRESSIONS = sorted(p for p in FOLDER.glob("*.toml") if not p.name.startswith("fuzz-"))
+FUZZ_CASES = sorted(FOLDER.glob("fuzz-*.toml"))
 
 
 def test_there_are_regression_cases():
-    assert REGRESSIONS
+    assert REGRESSIONS and FUZZ_CASES
+
+
+@pytest.mark.parametrize("path", FUZZ_CASES, ids=[p.stem for p in FUZZ_CASES])
+def test_a_case_the_fuzzer_found_is_fixed(path, tmp_path):
+    checked = check(read_case(path), tmp_path)
+    assert not checked.problems, "; ".join(map(str, checked.problems))
+
+
+def test_a_scenario_whose_variant_is_invalid_on_the_unicycle_is_refused_up_front(tmp_path):
+    checked = check(read_case(FOLDER / "fuzz-imu-300hz-slow-controller.toml"), tmp_path)
+    assert checked.compare_code == 2 and "--scenario fig13-imu-300hz" in checked.refused
+    assert "sensor.rate_hz" in checked.refused and not (tmp_path / "compare").exists()
 
 
 @pytest.mark.parametrize("path", REGRESSIONS, ids=[p.stem for p in REGRESSIONS])

@@ -23,14 +23,14 @@ from ..core.simulators import SimulatorUnavailable, get_simulator
 from .closedloop import pole_summary, poles
 from .jacobians import CEILING, FACTOR, FLOOR, _linearise_task, mujoco_transition_check
 from .linear import CASES, EQUILIBRIA, paper_vs_lagrange, reference, time_scale, torque_scale
-from .regions import KP_AXIS, MF_VALUES, TD_AXIS, stability
+from .regions import stability
 
 # --- everything ------------------------------------------------------------------------------------------------
 
 
 def linearise(simulators: Iterable[str], params: Params, *, executor: Executor | None = None,
-              kp_axis: tuple[float, float, int] = KP_AXIS, td_axis: tuple[float, float, int] = TD_AXIS,
-              mf_values: Sequence[float] = MF_VALUES, recovery: bool = True, recovery_duration_s: float = 5.0,
+              kp_axis: tuple[float, float, int] | None = None, td_axis: tuple[float, float, int] | None = None,
+              mf_values: Sequence[float] | None = None, recovery: bool = True, recovery_duration_s: float = 5.0,
               progress: Callable[[str], None] | None = None) -> dict[str, Any]:
     """Linearise every simulator in ``simulators`` (each case, both equilibria), close the PD loop around each,
     and study stability: the dict written to ``linearisation.json``.

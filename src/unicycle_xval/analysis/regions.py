@@ -17,19 +17,45 @@ from typing import Any, Callable, Mapping, Sequence
 
 import numpy as np
 
-from ..core.params import ControllerParams, Params
+from ..core.params import DEFAULT, ControllerParams, Params
 from ..core.simulators import make_plant
 from .closedloop import _dominant_zeta, margins, poles, recovery_angle, slowest_mode, spectral_radius
 from .jacobians import finite_difference, perturbation
 from .linear import CASES
 
-#: the default (Kp [V/rad], Td [s]) grid of the stability region, log-spaced: (start, stop, count). It spans the
-#: static edge (Kp k_t = mf rf g: 147 V/rad for Table 1) and the high-gain edge set by the sampling (Kp Td ~ 1e3
-#: V s/rad, Kp ~ 5e4 V/rad)
+#: the (Kp [V/rad], Td [s]) grid of the stability region on Table 1 / Table 3, log-spaced: (start, stop, count). It
+#: spans the static edge (Kp k_t = mf rf g: 147 V/rad for Table 1) and the high-gain edge set by the sampling
+#: (Kp Td ~ 1e3 V s/rad, Kp ~ 5e4 V/rad). On another unicycle :func:`scaled_kp_axis` and :func:`scaled_td_axis` scale it.
 KP_AXIS = (30.0, 3e5, 41)
 TD_AXIS = (1e-4, 10.0, 41)
-#: the default frame masses of the mf study [kg] (Table 1's 15 kg, a light and a heavy rider)
+#: the frame masses of the mf study on Table 1 [kg] (its 15 kg, a light and a heavy rider): on another unicycle
+#: :func:`scaled_mf_values` scales them with its mf (1/3 to 17/3 of it)
 MF_VALUES = (5.0, 10.0, 15.0, 25.0, 40.0, 60.0, 75.0, 80.0, 85.0)
+
+
+def _static_edge(params: Params) -> float:
+    """The least Kp [V/rad] whose torque outweighs gravity's at small tilts: mf rf g / (tau_full_scale / u_max)."""
+    p = params.plant
+    return p.mf * p.rf * p.g / params.controller.torque_per_volt if p.g > 0 else 0.0
+
+
+def scaled_kp_axis(params: Params, count: int = KP_AXIS[2]) -> tuple[float, float, int]:
+    """:data:`KP_AXIS` for ``params``: scaled with the static edge (the same on Table 1, and where g = 0)."""
+    edge, table = _static_edge(params), _static_edge(DEFAULT)
+    scale = edge / table if edge > 0 else 1.0
+    return (KP_AXIS[0] * scale, KP_AXIS[1] * scale, count)
+
+
+def scaled_td_axis(params: Params, count: int = TD_AXIS[2]) -> tuple[float, float, int]:
+    """:data:`TD_AXIS` for ``params``: scaled with the control interval (the same at 1 kHz)."""
+    scale = params.controller.dt / DEFAULT.controller.dt
+    return (TD_AXIS[0] * scale, TD_AXIS[1] * scale, count)
+
+
+def scaled_mf_values(params: Params) -> tuple[float, ...]:
+    """:data:`MF_VALUES` for ``params``: the same multiples of its frame mass (Table 1's values on Table 1)."""
+    scale = params.plant.mf / DEFAULT.plant.mf
+    return tuple(m * scale for m in MF_VALUES)
 
 
 # --- stability regions and the mf study ------------------------------------------------------------------------
@@ -93,17 +119,21 @@ def _mf_task(simulators: Sequence[str], params: Params, mf: float, recovery: boo
 
 def stability(lins: Mapping[str, Mapping[str, tuple[np.ndarray, np.ndarray]]], params: Params, *,
               simulators: Sequence[str], executor: Executor | None = None,
-              kp_axis: tuple[float, float, int] = KP_AXIS, td_axis: tuple[float, float, int] = TD_AXIS,
-              mf_values: Sequence[float] = MF_VALUES, recovery: bool = True, recovery_duration_s: float = 5.0,
+              kp_axis: tuple[float, float, int] | None = None, td_axis: tuple[float, float, int] | None = None,
+              mf_values: Sequence[float] | None = None, recovery: bool = True, recovery_duration_s: float = 5.0,
               progress: Callable[[str], None] | None = None) -> dict[str, Any]:
-    """The ``"stability"`` entry: the (Kp, Td) grid and the mf study (see the module docstring)."""
+    """The ``"stability"`` entry: the (Kp, Td) grid and the mf study (see the module docstring). The axes and the
+    masses default to Table 1's scaled to ``params`` (:func:`scaled_kp_axis`, :func:`scaled_td_axis`, :func:`scaled_mf_values`)."""
+    kp_axis = kp_axis or scaled_kp_axis(params)
+    td_axis = td_axis or scaled_td_axis(params)
+    masses = mf_values if mf_values is not None else scaled_mf_values(params)
     say = progress or (lambda _m: None)
     kps, tds = np.geomspace(*kp_axis), np.geomspace(*td_axis)
     t0 = time.perf_counter()
     region = stability_region(lins, params.controller, kps, tds, executor=executor)
     say(f"stability region: {len(kps)} x {len(tds)} gains in {time.perf_counter() - t0:.1f} s")
     t0 = time.perf_counter()
-    args = [(tuple(simulators), params, float(mf), recovery, recovery_duration_s) for mf in mf_values]
+    args = [(tuple(simulators), params, float(mf), recovery, recovery_duration_s) for mf in masses]
     if executor is None:
         rows = [_mf_task(*a) for a in args]
     else:

@@ -3,7 +3,8 @@
 ``unicycle-xval compare ...`` runs :mod:`unicycle_xval.cli.compare` (the cross-validation and its report),
 ``sweep`` :mod:`~unicycle_xval.cli.sweep`, ``convergence`` :mod:`~unicycle_xval.cli.convergence`, ``model-card``
 :mod:`~unicycle_xval.cli.model_card`, ``linearise`` :mod:`~unicycle_xval.cli.linearise`, ``paper-figures``
-:mod:`~unicycle_xval.cli.paperfigs`.
+:mod:`~unicycle_xval.cli.paperfigs`, ``fuzz``
+:mod:`~unicycle_xval.cli.fuzz`.
 """
 
 from __future__ import annotations
@@ -21,6 +22,7 @@ COMMANDS: dict[str, tuple[str, str]] = {
     "ablation": (".ablation", "what each engine's hidden defaults cost, each restored alone on every scenario"),
     "linearise": (".linearise", "linearise every simulator at the equilibria: poles, margins, stability regions"),
     "paper-figures": (".paperfigs", "the paper's figures redrawn and its claims checked, into docs/paper"),
+    "fuzz": (".fuzz", "fuzz the whole pipeline on drawn unicycles, controllers and scenarios (Hypothesis)"),
     "measure": (".measure", "measure every simulator on Table 1 and render the README tables (developers)"),
 }
 

@@ -91,3 +91,25 @@ def out_folder(path: str) -> Path:
     if out.exists() and not out.is_dir():
         raise BadInput(f"--out {out}: exists and is not a folder")
     return out
+
+
+def executor(stack, kind: str, workers: int, scheduler: str | None):
+    """The executor ``--executor KIND`` names, entered on ``stack`` (an ExitStack): None for serial (run in this
+    process), a local process pool, or a Dask cluster's (``scheduler``: an existing one, else a local cluster)."""
+    if kind == "serial":
+        return None
+    if kind == "process":
+        from concurrent.futures import ProcessPoolExecutor
+
+        return stack.enter_context(ProcessPoolExecutor(max_workers=workers))
+    try:
+        from distributed import Client, LocalCluster
+    except ImportError:
+        raise BadInput("--executor dask: needs Dask distributed (python -m pip install 'dask[distributed]')") from None
+    if scheduler:
+        client = stack.enter_context(Client(scheduler))
+    else:
+        cluster = stack.enter_context(LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
+                                                   dashboard_address=None))
+        client = stack.enter_context(Client(cluster))
+    return client.get_executor()

@@ -239,9 +239,13 @@ def _main(argv: Sequence[str] | None, prog: str) -> int:
         print(f"{prog}: interrupted; the previous report is untouched", file=sys.stderr)
         return 130
     _print_matrix(comparison)
+    failed = [s for s in comparison.sections if getattr(s, "error", None)]
+    for section in failed:
+        print(f"{prog}: error: the report's {section.key} could not be computed ({section.error}); the rest of the "
+              "report is complete", file=sys.stderr)
     if not args.quiet:
         print(f"wrote {args.out}", file=sys.stderr)
-    return 0 if comparison.all_as_expected else 1
+    return 0 if comparison.all_as_expected and not failed else 1
 
 
 @contextlib.contextmanager

@@ -40,22 +40,23 @@ def _parser(prog: str) -> argparse.ArgumentParser:
                         "process pool; the outputs are the same")
     p.add_argument("--workers", type=int, default=os.cpu_count() or 1, metavar="N", help="process-pool workers")
     p.add_argument("--grid", type=int, default=regions.KP_AXIS[2], metavar="N",
-                   help=f"points per axis of the (Kp, Td) grid (log-spaced, Kp {regions.KP_AXIS[0]:g}..{regions.KP_AXIS[1]:g} "
-                        f"V/rad, Td {regions.TD_AXIS[0]:g}..{regions.TD_AXIS[1]:g} s; default {regions.KP_AXIS[2]})")
+                   help=f"points per axis of the (Kp, Td) grid (log-spaced; on Table 1, Kp {regions.KP_AXIS[0]:g}.."
+                        f"{regions.KP_AXIS[1]:g} V/rad, Td {regions.TD_AXIS[0]:g}..{regions.TD_AXIS[1]:g} s, scaled "
+                        f"with the static edge mf rf g/k_t and the control interval; default {regions.KP_AXIS[2]})")
     p.add_argument("--mf", metavar="KG,KG,...",
-                   help="frame masses of the mf study [kg] (default: "
-                        f"{','.join(f'{m:g}' for m in regions.MF_VALUES)})")
+                   help="frame masses of the mf study [kg] (default: the same multiples of the frame's mass as "
+                        f"{','.join(f'{m:g}' for m in regions.MF_VALUES)} of Table 1's 15 kg)")
     p.add_argument("--no-recovery", action="store_true",
                    help="leave out the saturated loop's recovery angle (the slow part of the mf study)")
     p.add_argument("--quiet", action="store_true", help="no progress lines")
     return p
 
 
-def _masses(text: str | None) -> tuple[float, ...]:
-    from ..analysis import regions
+def _masses(text: str | None) -> tuple[float, ...] | None:
+    """``--mf``: the masses given, or None (the default: :func:`~unicycle_xval.analysis.regions.scaled_mf_values`)."""
 
     if text is None:
-        return regions.MF_VALUES
+        return None
     try:
         values = tuple(float(v) for v in text.split(","))
     except ValueError:
@@ -90,7 +91,9 @@ def _main(argv: Sequence[str] | None, prog: str) -> int:
             raise BadInput(f"--grid: must be a whole number >= 2, got {args.grid}")
         if args.workers < 1:
             raise BadInput(f"--workers: must be >= 1, got {args.workers}")
-        for m in masses:  # every mass must make a valid plant
+        from ..analysis.regions import scaled_mf_values
+
+        for m in masses or scaled_mf_values(params):  # every mass must make a valid plant
             params.replace(plant={"mf": m})
         for name in sims:  # an engine that refuses these parameters is bad input, not a failed run
             try:
@@ -119,8 +122,8 @@ def _main(argv: Sequence[str] | None, prog: str) -> int:
 
                 executor = stack.enter_context(ProcessPoolExecutor(max_workers=args.workers))
             result = linearise.linearise(sims, params, executor=executor,
-                                   kp_axis=(regions.KP_AXIS[0], regions.KP_AXIS[1], args.grid),
-                                   td_axis=(regions.TD_AXIS[0], regions.TD_AXIS[1], args.grid), mf_values=masses,
+                                   kp_axis=regions.scaled_kp_axis(params, args.grid),
+                                   td_axis=regions.scaled_td_axis(params, args.grid), mf_values=masses,
                                    recovery=not args.no_recovery, progress=progress)
         paths = linearisation.write_outputs(result, out)
     except OSError as exc:

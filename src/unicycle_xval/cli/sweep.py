@@ -18,7 +18,7 @@ from typing import Sequence
 from ..core.params import ParameterError, load_params
 from ..core.scenarios import SCENARIOS
 from ..core.simulators import SIMULATORS, make_plant
-from .common import BadInput, Parser, check_names
+from .common import BadInput, Parser, check_names, executor
 from ..studies.sweep import SweepConfig, qualify, grid, plot_heatmap, random_sample, run_sweep, write_table
 
 
@@ -55,26 +55,6 @@ def _parser(prog: str) -> argparse.ArgumentParser:
     p.add_argument("--scheduler", metavar="ADDRESS", help="with --executor dask: an existing scheduler (default: a local cluster)")
     p.add_argument("--out", default="reports/sweep", metavar="DIR")
     return p
-
-
-def _executor(stack: ExitStack, kind: str, workers: int, scheduler: str | None):
-    if kind == "serial":
-        return None
-    if kind == "process":
-        from concurrent.futures import ProcessPoolExecutor
-
-        return stack.enter_context(ProcessPoolExecutor(max_workers=workers))
-    try:
-        from distributed import Client, LocalCluster
-    except ImportError:
-        raise BadInput("--executor dask: needs Dask distributed (python -m pip install 'dask[distributed]')") from None
-    if scheduler:
-        client = stack.enter_context(Client(scheduler))
-    else:
-        cluster = stack.enter_context(LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
-                                                   dashboard_address=None))
-        client = stack.enter_context(Client(cluster))
-    return client.get_executor()
 
 
 def main(argv: Sequence[str] | None = None, prog: str = "sweep.py") -> int:
@@ -124,8 +104,8 @@ def main(argv: Sequence[str] | None = None, prog: str = "sweep.py") -> int:
 
     try:
         with ExitStack() as stack:
-            executor = _executor(stack, args.executor, args.workers, args.scheduler)
-            rows = run_sweep(config, points, executor=executor, progress=progress)
+            pool = executor(stack, args.executor, args.workers, args.scheduler)
+            rows = run_sweep(config, points, executor=pool, progress=progress)
     except BadInput as exc:
         print(f"{prog}: error: {exc}", file=sys.stderr)
         return 2

@@ -143,6 +143,31 @@ def _check_simulators(names: Sequence[str], params: Params, sim_params: Mapping[
             raise ConfigError(f"--simulator {name}: {message}") from None
 
 
+def _check_variants(runs: Sequence[Any], reference: str, params: Params, options: Mapping[str, Any], *,
+                    build: bool) -> None:
+    """Refuse up front a scenario whose variant of the parameters is invalid on this unicycle (e.g. a 300 Hz IMU
+    under a 250 Hz controller), or that the reference cannot run (``build``), naming the scenario: never a failure
+    after the other pairs have run."""
+    checked: set[str] = set()
+    for scenario in runs:
+        if not scenario.variant:
+            continue
+        try:
+            variant = scenario.params_for(params)
+        except ParameterError as exc:
+            raise ConfigError(f"--scenario {scenario.name}: on these parameters its variant ({scenario.variant}) "
+                              f"is invalid: {exc}; leave the scenario out or change the parameters") from None
+        key = repr(variant)
+        if build and key not in checked:
+            checked.add(key)
+            try:
+                make_plant(reference, variant, **options).close()
+            except ValueError as exc:
+                message = " ".join(str(exc).split())
+                raise ConfigError(f"--scenario {scenario.name}: the reference {reference} cannot run its variant "
+                                  f"({scenario.variant}) of these parameters: {message}") from None
+
+
 def configure(*, scenarios: Sequence[str] | None = None, simulators: Sequence[str] | None = None,
               reference: str = "lagrange", params: str | os.PathLike | Params | None = None,
               simulator_params: Mapping[str, str | os.PathLike | Params] | None = None,
@@ -230,6 +255,7 @@ def configure(*, scenarios: Sequence[str] | None = None, simulators: Sequence[st
                  for flag, c in cards.items()}  # the differences, now against the model's own parameters
     if build:
         _check_simulators(everyone, base, own, options)
+    _check_variants(runs, reference, base, options.get(reference, {}), build=build)
     return RunConfig(scenarios=tuple(runs), simulators=tuple(sims), reference=reference, params=base,
                      simulator_params=own, simulator_options=options, model_cards=cards, model_files=files,
                      unavailable=unavailable, full_duration=full, duration=duration,

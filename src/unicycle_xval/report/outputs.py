@@ -26,6 +26,47 @@ class OutputError(OSError):
     """The output folder cannot be written; the message names it."""
 
 
+class Guarded:
+    """A section whose failure is news in the report, not the end of the run: when its ``blocks`` or ``to_json``
+    raises, the report says so in its place and ``summary.json`` holds ``{"error": ...}`` under its key (the
+    exception's type and message); every other part is written as usual."""
+
+    def __init__(self, section: Any) -> None:
+        self.section, self.key = section, section.key
+        self.placement = getattr(section, "placement", "end")
+        self.error: str | None = None
+
+    def _failed(self, exc: Exception) -> None:
+        self.error = f"{type(exc).__name__}: {exc}".splitlines()[0][:500]
+
+    def blocks(self, folder: Path) -> list[Any]:
+        if self.error is None:
+            try:
+                return self.section.blocks(folder)
+            except Exception as exc:  # noqa: BLE001 - one part failing must not take the report down
+                self._failed(exc)
+        from .document import Heading, Text
+
+        return [Heading(f"{self.key}: not computed"),
+                Text(f"This part of the report could not be computed on this run (`{self.error}`); the rest of the "
+                     "report is complete. It is a bug of unicycle-xval: please report it with summary.json.")]
+
+    def to_json(self) -> dict[str, Any]:
+        if self.error is None:
+            try:
+                return self.section.to_json()
+            except Exception as exc:  # noqa: BLE001
+                self._failed(exc)
+        return {"error": self.error}
+
+
+def guard(comparison: Comparison) -> list[Guarded]:
+    """Wrap every section of ``comparison`` in :class:`Guarded` (once); the wrapped ones, to ask afterwards which
+    failed."""
+    comparison.sections = [s if isinstance(s, Guarded) else Guarded(s) for s in comparison.sections]
+    return comparison.sections
+
+
 def summary(comparison: Comparison, provenance: Provenance | None = None) -> dict[str, Any]:
     """What ``summary.json`` holds: the run's inputs and results, and each section's under its key (e.g.
     ``paper_claims``). ``provenance``: where the run came from (without the date, so that the same inputs give the
@@ -138,6 +179,7 @@ def write_outputs(comparison: Comparison, out: Path, *, report: bool = True, for
     ``provenance``: the command line and input files, shown at the top of the report and kept in summary.json.
     """
     out = Path(out)
+    guard(comparison)
     _recover(out)
     foreign = preflight(out, force=force)
     parent = out.parent if str(out.parent) else Path(".")

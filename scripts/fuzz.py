@@ -1,0 +1,12 @@
+#!/usr/bin/env python3
+"""`unicycle-xval fuzz` as a script; see `--help` and the README."""
+
+import sys
+
+try:
+    from unicycle_xval.cli.fuzz import main
+except ModuleNotFoundError as exc:  # run from a clone without installing
+    sys.exit(f"fuzz.py: error: {exc}; install the project first: python -m pip install -e .")
+
+if __name__ == "__main__":
+    sys.exit(main())
