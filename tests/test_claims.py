@@ -16,9 +16,8 @@ from unicycle_xval.studies.claims import CLAIMS, paper_claims, rider_masses, tab
 from unicycle_xval.studies.claims.open_questions import rider_mass_claim
 from unicycle_xval.analysis import linearise
 from unicycle_xval.judge.compare import compare
-from unicycle_xval.core.loop import simulate
 from unicycle_xval.core.params import DEFAULT
-from unicycle_xval.core.scenarios import SCENARIOS, Scenario
+from unicycle_xval.core.scenarios import SCENARIOS
 from unicycle_xval.core.simulators import make_plant
 from unicycle_xval.core.trajectory import Trajectory
 
@@ -52,37 +51,59 @@ def _traj(t, phi, *, theta=None, u=None, scenario="", simulator="lagrange") -> T
 
 # --- the shape of every claim ----------------------------------------------------------------------------------
 def test_every_claim_is_there_with_its_fields_and_is_json(claims):
-    assert list(claims) == list(CLAIMS)
-    for cid in ("fig7-rest-inverted", "fig7-highly-damped", "fig8-starts-saturated", "fig8-minimal-overshoot",
-                "fig10-little-difference", "rider-mass-improves-stability", "equations-verified",
-                "theta-relative-to-frame", "delay-adds-overshoot", "coulomb-holds-unpowered"):
-        c = claims[cid]
+    assert list(claims) == list(CLAIMS) and len(CLAIMS) >= 16
+    for cid, c in claims.items():
         assert set(CLAIM_KEYS) <= set(c), cid
         assert c["verdict"] in CLAIM_VERDICTS
-        assert c["claim"] and c["where"] and c["quantity"] and c["explanation"]
+        assert c["claim"] and c["where"] and c["quantity"] and c["explanation"], cid
         for v in list(c["values"].values()) + [v for d in c["details"] for v in d["values"].values()]:
             assert v is None or (isinstance(v, float) and math.isfinite(v)), (cid, v)
     json.loads(json.dumps(list(claims.values())))
     head, rows = table_rows(list(claims.values()))
-    assert len(rows) == len(claims) and len(head) == len(rows[0])
+    assert len(rows) == len(claims) and len(head) == len(rows[0]) and "robustness" in head
     assert "fig7-rest-inverted" in to_text(list(claims.values()))
 
 
-def test_each_checkable_claim_states_its_threshold(claims):
-    """A verdict is only as good as its bar: the explanation says what the words are taken to mean."""
+def test_every_judged_verdict_shows_its_threshold_range(claims):
+    """A verdict is only as good as its bar: the explanation says what the words are taken to mean, and each
+    threshold comes with the range of readings and whether the verdict holds over all of it."""
     for c in claims.values():
-        if c["verdict"] != "not checkable":
-            text = c["explanation"]
-            assert any(w in text for w in ("taken to mean", "taken (generously", "Holds when", "Holds if",
-                                           "taken to improve")), c["id"]
+        if c["verdict"] == "not checkable":
+            continue
+        assert c["robustness"], c["id"]
+        for r in c["robustness"]:
+            lo, hi = r["range"]
+            assert lo <= r["threshold"] <= hi and r["statement"].startswith(r["reading"]), c["id"]
+            if r["measured"] is not None:
+                m, t = r["measured"], r["threshold"]
+                assert r["holds"] == (m <= t if r["holds_if"] == "below" else m >= t), c["id"]
+                assert r["robust"] == (("every threshold" in r["statement"])), c["id"]
+
+
+def test_a_reading_says_where_the_verdict_flips():
+    from unicycle_xval.studies.claims.common import reading
+
+    r = reading("overshoot", 2.0, 5.0, 1.0, 20.0, holds_if="below", unit="%")
+    assert r["holds"] and not r["robust"] and "holds for a threshold >= 2%" in r["statement"]
+    assert reading("overshoot", 0.5, 5.0, 1.0, 20.0, holds_if="below")["robust"]
+    r = reading("damping", 0.27, 0.5, 0.3, 1.0, holds_if="above")
+    assert not r["holds"] and r["robust"] and "contradicted for every threshold" in r["statement"]
+    assert reading("damping", 0.4, 0.5, 0.3, 1.0, holds_if="above")["statement"].count("<= 0.4") == 1
 
 
 def test_the_default_run_verdicts(claims):
-    expected = {"fig7-rest-inverted": "holds", "fig7-highly-damped": "contradicted",
-                "fig8-starts-saturated": "holds", "fig8-minimal-overshoot": "holds",
-                "fig10-little-difference": "contradicted", "rider-mass-improves-stability": "contradicted",
-                "equations-verified": "contradicted", "theta-relative-to-frame": "contradicted",
-                "delay-adds-overshoot": "not checkable", "coulomb-holds-unpowered": "not checkable"}
+    """On fig7 / fig8 / fig10 (paper, mujoco): the claims that need Figs. 13-14 or their own clamped runs are not
+    checkable here (tests/test_claims_fair.py judges them)."""
+    expected = {"fig7-rest-inverted": "holds", "fig7-moves-whilst-resting": "holds",
+                "fig7-friction-observable": "mixed", "fig7-highly-damped": "contradicted",
+                "fig8-starts-saturated": "holds", "fig8-control-increases": "holds",
+                "fig8-minimal-overshoot": "holds", "fig10-little-difference": "mixed",
+                "equations-verified": "contradicted", "theta-relative-to-frame": "inconsistent",
+                "clamped-fast-smooth": "not checkable", "motor-saturates-all-cases": "not checkable",
+                "saturated-torque-lifts-frame": "not checkable", "ridden-with-these-gains": "not checkable",
+                "rider-mass-improves-stability": "mixed", "cogging-causes-overshoot": "not checkable",
+                "coulomb-holds-unpowered": "not checkable", "delay-adds-overshoot": "not checkable",
+                "imu-300hz-delay-source": "not checkable"}
     assert {k: c["verdict"] for k, c in claims.items()} == expected
 
 
@@ -194,7 +215,14 @@ def test_fig10_difference_is_the_largest_pitch_difference(comparison, claims):
     free, clamped = comparison.references["fig7-open-loop"], comparison.references["fig10-open-loop-clamped"]
     assert c["values"]["lagrange"] == pytest.approx(math.degrees(np.max(np.abs(free.phi - clamped.phi))))
     assert set(c["values"]) == {"lagrange", *SIMS}
-    assert c["verdict"] == "contradicted" and c["values"]["lagrange"] > 15
+    assert c["verdict"] == "mixed" and c["values"]["lagrange"] > 15
+    # the independent numbers: the RMS and the first-peak difference, computed here
+    rms = math.degrees(float(np.sqrt(np.mean((free.phi - clamped.phi) ** 2))))
+    peak = math.degrees(abs(float(np.max(free.phi)) - float(np.max(clamped.phi))))
+    details = {d["quantity"]: d["values"]["lagrange"] for d in c["details"]}
+    assert details["RMS |φ(free) - φ(clamped)| [deg]"] == pytest.approx(rms) and rms < 15 < c["values"]["lagrange"]
+    assert details["|highest pitch free - clamped| [deg]"] == pytest.approx(peak) and peak < 15
+    assert [r["holds"] for r in c["robustness"]] == [False, True, True, False]  # largest, RMS, peak, ringing
 
 
 def test_fig10_little_difference_holds_when_the_responses_coincide(comparison):
@@ -294,7 +322,7 @@ def test_equations_verified_needs_both_sides():
 def test_theta_relative_contradicts_the_published_mass_matrix(claims):
     c = claims["theta-relative-to-frame"]
     p = DEFAULT.plant
-    assert c["verdict"] == "contradicted"
+    assert c["verdict"] == "inconsistent"  # the paper's text against its own equations
     assert c["values"]["θ absolute"] < 1e-12
     m12 = c["details"][0]["values"]
     assert m12["θ relative to the frame"] == pytest.approx(p.Iw + p.rw**2 * (p.mw + p.mf), rel=1e-9)
@@ -315,9 +343,10 @@ def test_the_relative_angle_mass_matrix_by_sympy():
 
 # --- scenarios that are missing, or not yet in the suite ------------------------------------------------------
 def test_missing_scenarios_are_not_checkable(claims):
-    for cid, name in (("delay-adds-overshoot", "fig14-imu-delay"), ("coulomb-holds-unpowered", "fig9-unpowered-hold")):
+    for cid in ("delay-adds-overshoot", "imu-300hz-delay-source", "cogging-causes-overshoot",
+                "clamped-fast-smooth"):
         c = claims[cid]
-        assert c["verdict"] == "not checkable" and name in c["explanation"] and c["values"] == {}
+        assert c["verdict"] == "not checkable" and "fig1" in c["explanation"] and c["values"] == {}, cid
 
 
 def test_a_comparison_without_the_figures_leaves_their_claims_not_checkable():
@@ -328,67 +357,12 @@ def test_a_comparison_without_the_figures_leaves_their_claims_not_checkable():
                           ("fig10-little-difference", "fig7-open-loop")):
         assert claims[cid]["verdict"] == "not checkable" and scenario in claims[cid]["explanation"], cid
     assert claims["fig7-highly-damped"]["verdict"] == "contradicted"  # the linearisation alone answers
-    assert claims["theta-relative-to-frame"]["verdict"] == "contradicted"  # needs no run at all
-
-
-def _fig14(params, **controller):
-    p = params.replace(controller=controller) if controller else params
-    with make_plant("lagrange", p) as plant:
-        return simulate(plant, SCENARIOS["fig14-clamped-30deg"], p)
-
-
-def test_delay_claim_reads_the_delayed_scenario_when_it_exists(comparison):
-    """With a (stand-in) delayed run that overshoots more, the claim holds; with the same overshoot, not."""
-    ideal = _fig14(DEFAULT)
-    worse = dataclasses.replace(_fig14(DEFAULT, Td=0.02), scenario="fig14-imu-delay")  # less damping: overshoots
-    delayed_sc = dataclasses.replace(SCENARIOS["fig14-clamped-30deg"], name="fig14-imu-delay")
-    scenarios = {**comparison.scenarios, "fig14-clamped-30deg": SCENARIOS["fig14-clamped-30deg"],
-                 "fig14-imu-delay": delayed_sc}
-    fake = _with(comparison, scenarios=scenarios,
-                 references={**comparison.references, "fig14-clamped-30deg": ideal, "fig14-imu-delay": worse})
-    (c,) = paper_claims(fake, only=["delay-adds-overshoot"])
-    assert c["verdict"] == "holds" and c["values"]["lagrange"] > 0.1
-    fake.references["fig14-imu-delay"] = ideal
-    (c,) = paper_claims(fake, only=["delay-adds-overshoot"])
-    assert c["verdict"] == "contradicted" and c["values"]["lagrange"] == 0.0
-
-
-def test_coulomb_claim_reads_the_unpowered_scenarios_when_they_exist(comparison):
-    t = np.linspace(0.0, 2.0, 2001)
-    phi0 = math.radians(10.0)
-    hold_sc = Scenario("fig9-unpowered-hold", "Fig. 9", phi0, control=False, clamped=True, duration_s=2.0)
-    topple_sc = Scenario("fig9-unpowered-topple", "Fig. 9", phi0, control=False, clamped=True, duration_s=2.0)
-    held = _traj(t, np.full_like(t, phi0) + 1e-4 * t, scenario=hold_sc.name)
-    fell = _traj(t, phi0 + (math.pi - phi0) * (1 - np.exp(-3 * t)), scenario=topple_sc.name)
-    fake = _with(comparison, scenarios={**comparison.scenarios, hold_sc.name: hold_sc, topple_sc.name: topple_sc},
-                 references={**comparison.references, hold_sc.name: held, topple_sc.name: fell})
-    (c,) = paper_claims(fake, only=["coulomb-holds-unpowered"])
-    assert c["verdict"] == "holds" and c["values"]["lagrange"] < 0.1
-    assert "it topples" in c["explanation"]
-    fake.references[hold_sc.name] = fell
-    (c,) = paper_claims(fake, only=["coulomb-holds-unpowered"])
-    assert c["verdict"] == "contradicted"
+    assert claims["theta-relative-to-frame"]["verdict"] == "inconsistent"  # needs no run at all
 
 
 def test_unknown_claim_id_is_refused(comparison):
     with pytest.raises(KeyError, match="unknown claim"):
         paper_claims(comparison, only=["no-such-claim"])
-
-
-def test_the_non_ideal_plant_scenarios_answer_their_claims_once_the_suite_has_them():
-    """With the suite's own fig14-imu-delay and fig9-unpowered-* runs the two claims are computed; without them
-    (before the non-ideal plant lands) they are not checkable."""
-    wanted = ["fig14-clamped-30deg", "fig14-imu-delay", "fig9-unpowered-hold", "fig9-unpowered-topple"]
-    if not all(n in SCENARIOS for n in wanted):
-        c = compare(["fig14-clamped-30deg"], ["paper"], params=DEFAULT)
-        for claim in paper_claims(c, only=["delay-adds-overshoot", "coulomb-holds-unpowered"]):
-            assert claim["verdict"] == "not checkable" and "not among the suite's scenarios" in claim["explanation"]
-        return
-    c = compare([dataclasses.replace(SCENARIOS[n], duration_s=2.0) for n in wanted], ["paper"], params=DEFAULT)
-    delay, hold = paper_claims(c, only=["delay-adds-overshoot", "coulomb-holds-unpowered"])
-    assert delay["verdict"] in ("holds", "contradicted") and delay["values"]["lagrange"] is not None
-    assert hold["verdict"] == "holds" and hold["values"]["lagrange"] < 1.0
-    assert "it topples" in hold["explanation"]
 
 
 def test_the_claims_are_a_report_section_near_the_top(claims, tmp_path):
@@ -404,6 +378,7 @@ def test_the_claims_are_a_report_section_near_the_top(claims, tmp_path):
     (table,) = [b for b in blocks if isinstance(b, Table)]
     assert [row[0] for row in table.rows] == list(claims)
     assert {row[2] for row in table.rows} <= set(CLAIM_VERDICTS)
+    assert all(len(c) == len(table.head) for c in table.colours)
     colours = {row[2]: table.colours[i][2] for i, row in enumerate(table.rows)}
     assert len(set(colours.values())) == len(colours)  # one colour per verdict
     assert ">The paper's claims, checked</h2>" in to_html(blocks, title="t")

@@ -16,7 +16,7 @@ from typing import Sequence
 from ..core import atomic
 from ..core.loop import SimulationFailed
 from ..core.params import ParameterError, load_params
-from ..core.scenarios import SCENARIOS
+from ..core.scenarios import SCENARIOS, inapplicable
 from ..core.simulators import SIMULATORS, available
 from .common import (BadInput, Parser, Progress, check_names, jobs_or_default, out_folder, positive_duration,
                      sigterm_as_interrupt, with_duration)
@@ -63,8 +63,11 @@ def main(argv: Sequence[str] | None = None, prog: str = "paperfigs.py") -> int:
         params = load_params(args.params)
         positive_duration("--duration", args.duration)
         names = list(SCENARIOS_NEEDED)
-        if not args.no_claims:  # and those the claims read, where the suite has them
-            names += [n for n in CLAIM_SCENARIOS if n in SCENARIOS and n not in names]
+        left_out: dict[str, str] = {}
+        if not args.no_claims:  # and those the claims read, where the suite has them and they apply
+            left_out = {n: why for n in CLAIM_SCENARIOS if n in SCENARIOS
+                        and (why := inapplicable(SCENARIOS[n], params)) is not None}
+            names += [n for n in CLAIM_SCENARIOS if n in SCENARIOS and n not in names and n not in left_out]
         scenarios = with_duration([SCENARIOS[n] for n in names], args.duration, params.controller.rate_hz)
         jobs = jobs_or_default(args.jobs)
         out = out_folder(args.out)
@@ -74,6 +77,9 @@ def main(argv: Sequence[str] | None = None, prog: str = "paperfigs.py") -> int:
 
     for why in unavailable.values():
         print(f"{prog}: note: {why}: left out of this run", file=sys.stderr)
+    for name, why in left_out.items():
+        print(f"{prog}: note: scenario {name} does not apply to these parameters ({why}): left out, and the claims "
+              "that read it say so", file=sys.stderr)
     progress = Progress(len(scenarios) * len(sims), args.quiet)
 
     try:

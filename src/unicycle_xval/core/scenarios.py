@@ -146,6 +146,18 @@ SCENARIOS: dict[str, Scenario] = {
 }
 
 
+def inapplicable(scenario: Scenario, params: Params) -> str | None:
+    """Why ``scenario``'s variant cannot be applied to ``params`` (e.g. a 300 Hz IMU under a 250 Hz controller),
+    or None when it can."""
+    from .params import ParameterError
+
+    try:
+        scenario.params_for(params)
+    except ParameterError as exc:
+        return str(exc)
+    return None
+
+
 def get_scenario(name: str) -> Scenario:
     """The scenario called ``name``; ``KeyError`` with the valid names otherwise."""
     try:

@@ -21,7 +21,7 @@ from ..core.controller import unsuitable
 from ..core.formats import FORMATS
 from ..core.modelcard import ModelCard
 from ..core.params import ParameterError, Params, load_params
-from ..core.scenarios import SCENARIOS, Scenario
+from ..core.scenarios import SCENARIOS, Scenario, inapplicable
 from ..core.simulators import (
     MODEL_FILE_OPTION, SIMULATORS, SimulatorUnavailable, available, get_simulator, make_plant, model_file_flags)
 
@@ -152,11 +152,11 @@ def _check_variants(runs: Sequence[Any], reference: str, params: Params, options
     for scenario in runs:
         if not scenario.variant:
             continue
-        try:
-            variant = scenario.params_for(params)
-        except ParameterError as exc:
+        why = inapplicable(scenario, params)
+        if why is not None:
             raise ConfigError(f"--scenario {scenario.name}: on these parameters its variant ({scenario.variant}) "
-                              f"is invalid: {exc}; leave the scenario out or change the parameters") from None
+                              f"is invalid: {why}; leave the scenario out or change the parameters")
+        variant = scenario.params_for(params)
         key = repr(variant)
         if build and key not in checked:
             checked.add(key)

@@ -255,8 +255,10 @@ def write_index(comparison: Comparison, folder: str | Path, figures: Sequence[Pa
 
         head, rows = table_rows(claims)
         out += ["## The paper's claims, checked", "",
-                "Each verdict is computed from this run (the thresholds and numbers are in each explanation); "
-                "*not checkable* says what is missing.", ""]
+                "Each verdict is computed from this run (the thresholds and numbers are in each explanation, the "
+                "range of readings each threshold could take in the robustness column); *mixed*: the measures a "
+                "claim names disagree; *not checkable* says what is missing; *inconsistent*: the paper's own "
+                "statements disagree.", ""]
         out += [_row(head), "|" + "---|" * len(head)] + [_row(r) for r in rows] + [""]
         out += [f"- `{c['id']}` (**{c['verdict']}**): {c['explanation']}" for c in claims] + [""]
     path = folder / "README.md"
@@ -265,7 +267,7 @@ def write_index(comparison: Comparison, folder: str | Path, figures: Sequence[Pa
 
 
 def _row(cells: Sequence[str]) -> str:
-    return "| " + " | ".join(str(c).replace("|", "\\|") for c in cells) + " |"
+    return "| " + " | ".join(str(c).replace("|", "\\|").replace("\n", "<br>") for c in cells) + " |"
 
 
 def _about_figure(claim: Mapping[str, Any], number: int) -> bool:

@@ -10,13 +10,16 @@ from typing import Any, Mapping, Sequence
 from ...analysis.closedloop import least_stabilising_gain, spectral_radius
 from ...analysis.linear import continuous, damping_ratio, reference, smooth
 from ...core.params import Params
-from ...core.scenarios import SCENARIOS
+from ...core.scenarios import SCENARIOS, Scenario
 from ...core.trajectory import Trajectory
 from ...judge.metrics import scenario_figures
 from ...judge.results import Comparison
 
-CLAIM_VERDICTS = ("holds", "contradicted", "not checkable")
-CLAIM_KEYS = ("id", "claim", "where", "quantity", "values", "verdict", "explanation")
+#: holds, contradicted; mixed: the measures the claim names disagree; not checkable: something is missing (a run,
+#: or a property of the hardware the model cannot have: the explanation says what); inconsistent: the paper's own
+#: statements disagree with each other.
+CLAIM_VERDICTS = ("holds", "contradicted", "mixed", "not checkable", "inconsistent")
+CLAIM_KEYS = ("id", "claim", "where", "quantity", "values", "verdict", "explanation", "robustness")
 
 #: Every simulated figure of the paper (Figs. 7, 8, 10, 13, 14) spans 0-5 s: a claim about how a response ends
 #: ("comes to a rest") is judged at the end of a run only if the run is that long.
@@ -68,16 +71,57 @@ def _num(value: Any) -> float | None:
     return value if math.isfinite(value) else None
 
 
+def reading(what: str, measured: float | None, used: float, lo: float, hi: float, *, holds_if: str,
+            unit: str = "", spec: str = ".3g") -> dict[str, Any]:
+    """One threshold of a claim and how far its verdict depends on it: the claim's words read as ``measured``
+    ``holds_if`` ("below" or "above") a threshold, ``used`` the one the verdict takes and [``lo``, ``hi``] the
+    range of readings a reader could reasonably take. The verdict flips where the threshold crosses ``measured``:
+    ``statement`` says "holds for any threshold >= X" (or <= X), and whether the verdict is the same over the whole
+    range (``robust``)."""
+    assert holds_if in ("below", "above") and lo <= used <= hi, (what, lo, used, hi)
+    out: dict[str, Any] = {"reading": what, "measured": _num(measured), "threshold": used, "range": [lo, hi],
+                           "unit": unit, "holds_if": holds_if}
+    if measured is None or not math.isfinite(measured):
+        return {**out, "holds": None, "robust": None, "statement": f"{what}: no measured value"}
+    fmt = lambda v: f"{v:{spec}}{unit}"  # noqa: E731
+    holds = measured <= used if holds_if == "below" else measured >= used
+    # below: holds for every threshold >= measured; above: for every threshold <= measured
+    everywhere = measured <= lo if holds_if == "below" else measured >= hi
+    nowhere = measured > hi if holds_if == "below" else measured < lo
+    sign = ">=" if holds_if == "below" else "<="
+    if everywhere:
+        text = f"holds for every threshold in {fmt(lo)}-{fmt(hi)} (measured {fmt(measured)})"
+    elif nowhere:
+        text = f"contradicted for every threshold in {fmt(lo)}-{fmt(hi)} (measured {fmt(measured)})"
+    else:
+        text = (f"holds for a threshold {sign} {fmt(measured)}, contradicted otherwise: the verdict depends on the "
+                f"reading within {fmt(lo)}-{fmt(hi)}")
+    return {**out, "holds": holds, "robust": everywhere or nowhere, "statement": f"{what}: {text}"}
+
+
 def _claim(cid: str, claim: str, where: str, quantity: str, values: Mapping[str, Any], verdict: str,
-           explanation: str, details: Sequence[tuple[str, Mapping[str, Any]]] = ()) -> dict[str, Any]:
+           explanation: str, details: Sequence[tuple[str, Mapping[str, Any]]] = (),
+           robustness: Sequence[Mapping[str, Any]] = ()) -> dict[str, Any]:
     assert verdict in CLAIM_VERDICTS, verdict
     return {"id": cid, "claim": claim, "where": where, "quantity": quantity,
             "values": {k: _num(v) for k, v in values.items()}, "verdict": verdict, "explanation": explanation,
+            "robustness": [dict(r) for r in robustness],
             "details": [{"quantity": q, "values": {k: _num(v) for k, v in vs.items()}} for q, vs in details]}
 
 
-def _not_checkable(cid: str, claim: str, where: str, quantity: str, why: str) -> dict[str, Any]:
-    return _claim(cid, claim, where, quantity, {}, "not checkable", why)
+def _not_checkable(cid: str, claim: str, where: str, quantity: str, why: str,
+                   values: Mapping[str, Any] | None = None,
+                   details: Sequence[tuple[str, Mapping[str, Any]]] = ()) -> dict[str, Any]:
+    return _claim(cid, claim, where, quantity, values or {}, "not checkable", why, details)
+
+
+def combine(parts: Mapping[str, bool | None]) -> str:
+    """The verdict of a claim that names several measures (name -> holds?): holds or contradicted when they agree,
+    mixed when they disagree, not checkable when none answers."""
+    known = [v for v in parts.values() if v is not None]
+    if not known:
+        return "not checkable"
+    return "holds" if all(known) else ("contradicted" if not any(known) else "mixed")
 
 
 def _runs(comparison: Comparison, scenario: str) -> dict[str, Trajectory | None]:
@@ -118,6 +162,17 @@ def _missing(comparison: Comparison, *scenarios: str) -> str | None:
     return why
 
 
+def _short(comparison: Comparison, *scenarios: str) -> str | None:
+    """Why a claim about how a response goes on cannot be judged on a run shorter than the paper's 5 s, else
+    None."""
+    short = [s for s in scenarios if comparison.scenarios[s].duration_s < PAPER_SPAN_S]
+    if not short:
+        return None
+    return (f"the {' and '.join(f'`{s}`' for s in short)} run lasts "
+            f"{comparison.scenarios[short[0]].duration_s:g} s, shorter than the {PAPER_SPAN_S:g} s the paper plots "
+            "and the claim is about")
+
+
 def _verdict_by_reference(comparison: Comparison, passes: Mapping[str, bool | None]) -> tuple[str, str]:
     """The verdict of the reference's trajectory, and a sentence naming the simulators that would differ."""
     ref = comparison.reference
@@ -136,6 +191,19 @@ def _verdict_by_reference(comparison: Comparison, passes: Mapping[str, bool | No
     if failed:
         note += f" No answer from {', '.join(f'`{n}`' for n in failed)} (failed or not decidable in this run)."
     return verdict, note
+
+
+def run_model(simulator: str, scenario: Scenario, params: Params) -> Trajectory:
+    """A claim's own run: ``scenario`` on ``simulator`` built for ``params`` (raises ValueError when the simulator
+    refuses the plant, :class:`~unicycle_xval.core.loop.SimulationFailed` when the run fails)."""
+    from ...core.loop import simulate
+    from ...core.simulators import make_plant
+
+    plant = make_plant(simulator, params)
+    try:
+        return simulate(plant, scenario, params)
+    finally:
+        plant.close()
 
 
 def _duration(comparison: Comparison, scenario: str) -> float:

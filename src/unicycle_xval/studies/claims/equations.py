@@ -11,7 +11,7 @@ import numpy as np
 
 from ...core.dynamics import AnalyticModel
 from ...judge.results import Comparison
-from .common import _claim, _fmt, _not_checkable
+from .common import _claim, _fmt, _not_checkable, reading
 
 
 def _equations_verified(comparison: Comparison) -> dict[str, Any]:
@@ -90,7 +90,14 @@ def _equations_verified(comparison: Comparison) -> dict[str, Any]:
         explanation += (f"On every scenario run ({', '.join(f'`{sc}`' for sc in by_scenario)}) the published model "
                         f"agrees with {consistent}: at these angles the equations are indistinguishable from a rigid "
                         "body.")
-    return _claim(cid, claim, where, quantity, worst, verdict, explanation)
+    published = "paper" if ref != "paper" else engines[0]
+    gap = max((r.metrics.get("max_abs_phi_err_deg") or 0.0 for r in comparison.results
+               if r.simulator == published and (r.scenario in disagreements or not disagreements)), default=None)
+    robust = [reading(f"largest |φ - φ_ref| of `{published}` where the engines agree with the reference", gap, 0.1,
+                      0.01, 1.0, holds_if="below", unit="°")]
+    explanation += (" Read with a bar a validation by eye could use instead (0.01° to 1°): "
+                    + robust[0]["statement"].split(": ", 1)[1] + ".")
+    return _claim(cid, claim, where, quantity, worst, verdict, explanation, robustness=robust)
 
 
 def _theta_relative(comparison: Comparison) -> dict[str, Any]:
@@ -125,9 +132,13 @@ def _theta_relative(comparison: Comparison) -> dict[str, Any]:
     m_pub0 = published.mass_matrix(np.array([0.0, 0.0]))
     scale = float(np.max(np.abs(m_pub0)))
     rel_ok = dev["θ relative to the frame"] <= 1e-9 * scale
-    verdict = "holds" if rel_ok else "contradicted"
+    verdict = "holds" if rel_ok else "inconsistent"  # the paper's text against its own equations
+    robust = [reading("largest |M derived with θ relative - M published| / M's largest entry",
+                      dev["θ relative to the frame"] / scale, 1e-9, 1e-12, 1e-2, holds_if="below", spec=".2g")]
     m11 = p.Iw + p.rw**2 * (p.mw + p.mf)
-    explanation = ("Holds if the published M(q) follows from the paper's own kinetic energy with θ measured relative "
+    explanation = ("Not a behavioural claim: a definition, checked against the paper's own equations (inconsistent "
+                   "when they disagree). "
+                   "Holds if the published M(q) follows from the paper's own kinetic energy with θ measured relative "
                    "to the frame (to 1e-9 of its largest entry). It follows exactly only with θ the wheel's absolute "
                    f"angle (largest difference {dev['θ absolute']:.2g} kg m²). With θ relative the wheel turns at "
                    f"θ̇ + φ̇ and M12 gains M11 = Iw + (mw + mf) rw² = {m11:.4g} kg m² (at φ = 0: "
@@ -137,4 +148,4 @@ def _theta_relative(comparison: Comparison) -> dict[str, Any]:
                    "already treats θ̇ as the wheel's absolute rate and rw θ̇ as the axle's speed: the text's "
                    "'relative to φ' is not what its equations use (the suite uses the absolute angle, SPEC §1).")
     return _claim(cid, claim, where, quantity, dev, verdict, explanation,
-                  [("largest |M12 derived - M12 published| [kg m²]", dev12)])
+                  [("largest |M12 derived - M12 published| [kg m²]", dev12)], robust)

@@ -14,7 +14,7 @@ from ...judge.results import Comparison
 from .common import (
     _DEG, FAST_SETTLING_S, HIGHLY_DAMPED_ZETA, LITTLE_DIFFERENCE_FRACTION, MINIMAL_OVERSHOOT_FRACTION, PAPER_SPAN_S,
     REST_PHI_DEG, REST_RATE_DEG_S, _claim, _duration, _figures, _fmt, _hanging_damping, _missing, _not_checkable,
-    _params_of, _runs, _verdict_by_reference)
+    _params_of, _runs, _short, _verdict_by_reference, combine, reading, run_model)
 
 
 # --- the claims ---------------------------------------------------------------------------------------------
@@ -41,13 +41,16 @@ def _rest_inverted(comparison: Comparison) -> dict[str, Any]:
         passes[name] = off <= REST_PHI_DEG and rate[name] <= REST_RATE_DEG_S
     verdict, note = _verdict_by_reference(comparison, passes)
     ref = comparison.reference
+    off_ref = None if final[ref] is None else abs((final[ref] - 180.0 + 180.0) % 360.0 - 180.0)
+    robust = [reading("distance from 180° at the end", off_ref, REST_PHI_DEG, 0.1, 5.0, holds_if="below", unit="°"),
+              reading("turn rate at the end", rate[ref], REST_RATE_DEG_S, 0.1, 5.0, holds_if="below", unit="°/s")]
     explanation = (f"At rest at 180° is taken to mean the pitch ends within {REST_PHI_DEG:g}° of 180° (the 1° "
                    "within "
                    f"which the suite calls the closed loop upright) turning slower than {REST_RATE_DEG_S:g}°/s, at "
                    f"the end of the {_duration(comparison, sc):g} s run (Fig. 7 spans 5 s). `{ref}` ends at "
                    f"{_fmt(final[ref], '.2f')}°, turning at {_fmt(rate[ref], '.2g')}°/s." + note)
     return _claim(cid, claim, where, quantity, final, verdict, explanation,
-                  [("|phi_dot| at the end of the run [deg/s]", rate)])
+                  [("|phi_dot| at the end of the run [deg/s]", rate)], robust)
 
 
 def _first_swing(traj: Trajectory, target: float, phi0: float) -> tuple[float, int, bool]:
@@ -92,6 +95,10 @@ def _highly_damped(comparison: Comparison) -> dict[str, Any]:
     details: list[tuple[str, Mapping[str, Any]]] = [
         ("damping ratio on the clamped rig (Fig. 10), linearised at φ = π", zeta_c)]
     lin_ok = zeta["lagrange"] >= HIGHLY_DAMPED_ZETA
+    robust = [reading("damping ratio about the hanging equilibrium", zeta["lagrange"], HIGHLY_DAMPED_ZETA, 0.3, 1.0,
+                      holds_if="above")]
+    explanation += (" This judges the paper's wording (what highly damped means in control engineering) against "
+                    "the model; the response the paper plots in Fig. 7 rings as the model's does.")
     sc = "fig7-open-loop"
     if sc in comparison.references:
         phi0 = comparison.scenarios[sc].phi0_rad
@@ -115,13 +122,17 @@ def _highly_damped(comparison: Comparison) -> dict[str, Any]:
                         f"{HIGHLY_DAMPED_ZETA:g} allows) and crosses 180° "
                         + ("once" if cross[ref] == 1 else f"{cross[ref]} times")
                         + f" in the {_duration(comparison, sc):g} s run." + note)
+        over_bar = math.exp(-math.pi * 0.3 / math.sqrt(1 - 0.3**2))  # the most a reading of 0.3 allows
+        robust.append(reading("first swing past 180° as a fraction of the travel", frac[ref], bar_over, 0.0,
+                              over_bar, holds_if="below", spec=".2%"))
         ok = lin_ok and traj_verdict == "holds"
         if traj_verdict == "not checkable":
             ok = lin_ok
     else:
         ok = lin_ok
         explanation += " The comparison has no `fig7-open-loop` run, so only the linearisation is judged."
-    return _claim(cid, claim, where, quantity, zeta, "holds" if ok else "contradicted", explanation, details)
+    return _claim(cid, claim, where, quantity, zeta, "holds" if ok else "contradicted", explanation, details,
+                  robust)
 
 
 def _starts_saturated(comparison: Comparison) -> dict[str, Any]:
@@ -152,9 +163,12 @@ def _starts_saturated(comparison: Comparison) -> dict[str, Any]:
                    f"(the DAC range). The proportional term alone asks Kp e0 = {kp_e0:.0f} V from 30°, so the loop "
                    f"starts saturated: `{ref}` starts at {_fmt(u0[ref], '.4g')} V and leaves the limit at "
                    f"t = {_fmt(stretch[ref], '.3f')} s, then peaks at {_fmt(peak[ref], '.3g')} V." + note)
+    depth = None if u0[ref] is None else -u0[ref] / c.u_max
+    robust = [reading("first control sample as a fraction of -u_max", depth, 1.0 - 1e-12, 0.9, 1.0, holds_if="above",
+                      spec=".4g")]
     return _claim(cid, claim, where, quantity, u0, verdict, explanation,
                   [("time the control signal stays saturated from the start [s]", stretch),
-                   ("largest control signal after the start [V]", peak)])
+                   ("largest control signal after the start [V]", peak)], robust)
 
 
 def _minimal_overshoot(comparison: Comparison) -> dict[str, Any]:
@@ -201,8 +215,24 @@ def _minimal_overshoot(comparison: Comparison) -> dict[str, Any]:
     else:
         explanation += (f"`{ref}` overshoots by {_fmt(over[ref], '.2g')}° and settles at "
                         f"{_fmt(settle[ref], '.3g')} s.")
+    robust = [reading("overshoot as a fraction of the initial tilt",
+                      None if over[ref] is None else over[ref] / phi0_deg, MINIMAL_OVERSHOOT_FRACTION, 0.01, 0.20,
+                      holds_if="below", spec=".2%"),
+              reading("2 % settling time", settle[ref], FAST_SETTLING_S, 0.5, 2.0, holds_if="below", unit=" s")]
     return _claim(cid, claim, where, quantity, over, verdict, explanation + note,
-                  [("2 % settling time [s]", settle), ("pitch at the end of the run [deg]", final)])
+                  [("2 % settling time [s]", settle), ("pitch at the end of the run [deg]", final)], robust)
+
+
+def _ring_time(traj: Trajectory, band: float) -> float:
+    """When the pitch stays within ``band`` of the hanging position for good [s] (the run's end if it never does:
+    then a lower bound)."""
+    off = np.abs((traj.phi - math.pi + math.pi) % (2 * math.pi) - math.pi)
+    outside = np.nonzero(off > band)[0]
+    return float(traj.t[0]) if outside.size == 0 else float(traj.t[min(int(outside[-1]) + 1, len(traj.t) - 1)])
+
+
+#: "Little difference" by each standard comparison of two responses: (what, the reading's range as (lo, hi)).
+RING_RATIO, RING_RATIO_RANGE = 1.25, (1.1, 2.0)
 
 
 def _little_difference(comparison: Comparison) -> dict[str, Any]:
@@ -212,40 +242,203 @@ def _little_difference(comparison: Comparison) -> dict[str, Any]:
     quantity = "largest |φ(free wheel, Fig. 7) - φ(clamped, Fig. 10)| over the run [deg]"
     free, clamped = "fig7-open-loop", "fig10-open-loop-clamped"
     why = _missing(comparison, free, clamped)
+    why = why or _short(comparison, free, clamped)
     if why:
         return _not_checkable(cid, claim, where, quantity, why)
     a, b = _runs(comparison, free), _runs(comparison, clamped)
     phi0 = comparison.scenarios[free].phi0_rad
-    bar = LITTLE_DIFFERENCE_FRACTION * abs(math.pi - phi0) * _DEG
-    diff, peak_free, peak_clamped, passes = {}, {}, {}, {}
+    travel = abs(math.pi - phi0) * _DEG
+    bar = LITTLE_DIFFERENCE_FRACTION * travel
+    band = 0.02 * abs(math.pi - phi0)  # ringing: until the pitch stays within 2 % of the travel of 180 deg
+    measures = ("largest", "rms", "peak", "ring")
+    values: dict[str, dict[str, float | None]] = {m: {} for m in measures}
+    ring_free, ring_clamped, passes = {}, {}, {}
     for name in [n for n in a if n in b]:
         ta, tb = a[name], b[name]
         if ta is None or tb is None:
-            diff[name] = peak_free[name] = peak_clamped[name] = passes[name] = None
+            for m in measures:
+                values[m][name] = None
+            ring_free[name] = ring_clamped[name] = passes[name] = None
             continue
         n = min(len(ta), len(tb))
-        diff[name] = float(np.max(np.abs(ta.phi[:n] - tb.phi[:n]))) * _DEG
-        peak_free[name], peak_clamped[name] = float(np.max(ta.phi)) * _DEG, float(np.max(tb.phi)) * _DEG
-        passes[name] = diff[name] <= bar
-    verdict, note = _verdict_by_reference(comparison, passes)
+        d = np.abs(ta.phi[:n] - tb.phi[:n]) * _DEG
+        values["largest"][name] = float(np.max(d))
+        values["rms"][name] = float(np.sqrt(np.mean(d**2)))
+        values["peak"][name] = abs(float(np.max(ta.phi)) - float(np.max(tb.phi))) * _DEG
+        ring_free[name], ring_clamped[name] = _ring_time(ta, band), _ring_time(tb, band)
+        short, long_ = sorted((ring_free[name], ring_clamped[name]))
+        values["ring"][name] = long_ / short if short > 0 else None
+        passes[name] = values["largest"][name] <= bar
     ref = comparison.reference
+    lo, hi = 0.05 * travel, 0.30 * travel
+    robust = [reading("largest pointwise difference", values["largest"].get(ref), bar, lo, hi, holds_if="below",
+                      unit="°"),
+              reading("RMS difference", values["rms"].get(ref), bar, lo, hi, holds_if="below", unit="°"),
+              reading("difference of the highest pitch (the first swing)", values["peak"].get(ref), bar, lo, hi,
+                      holds_if="below", unit="°"),
+              reading("ratio of the two ringing times", values["ring"].get(ref), RING_RATIO, *RING_RATIO_RANGE,
+                      holds_if="below", spec=".3g")]
+    verdict = combine({r["reading"]: r["holds"] for r in robust})
+    _, note = _verdict_by_reference(comparison, passes)
     p = comparison.params.plant
     m11 = p.Iw + p.rw**2 * (p.mw + p.mf)
     m22 = p.If + p.mf * p.rf**2
     m12 = p.mf * p.rw * p.rf
-    lin = {}
-    for clamp in (False, True):
-        lin[clamp] = _hanging_damping(comparison.params, clamped=clamp)[1]
-    explanation = (f"Little difference is taken to mean at most {LITTLE_DIFFERENCE_FRACTION:.0%} of the "
-                   f"{abs(math.pi - phi0) * _DEG:.0f}° swing ({bar:.3g}°, a sixteenth of the height of the paper's "
-                   f"0-4 rad axis); more is plainly visible between the two plots. `{ref}` differs by up to "
-                   f"{_fmt(diff.get(ref), '.3g')}°: it swings to {_fmt(peak_free.get(ref), '.4g')}° free and "
-                   f"{_fmt(peak_clamped.get(ref), '.4g')}° clamped. Clamping the wheel removes its reaction: the "
-                   f"frame's inertia about the axle at the bottom rises from M22 - M12²/M11 = "
+    lin = {clamp: _hanging_damping(comparison.params, clamped=clamp)[1] for clamp in (False, True)}
+    said = {True: "little", False: "not little", None: "no answer"}
+    explanation = (f"Little difference is judged by four standard comparisons of two responses, each against "
+                   f"{LITTLE_DIFFERENCE_FRACTION:.0%} of the {travel:.0f}° swing ({bar:.3g}°, a sixteenth of the "
+                   f"height of the paper's 0-4 rad axis) or, for the ringing, a ratio of {RING_RATIO:g}: mixed when "
+                   f"they disagree. `{ref}`: largest difference {_fmt(values['largest'].get(ref), '.3g')}° "
+                   f"({said[robust[0]['holds']]}), RMS {_fmt(values['rms'].get(ref), '.3g')}° "
+                   f"({said[robust[1]['holds']]}), highest pitch {_fmt(values['peak'].get(ref), '.3g')}° apart "
+                   f"({said[robust[2]['holds']]}); it rings (until within {band * _DEG:.2g}° of 180° for good) "
+                   f"{_fmt(ring_free.get(ref), '.3g')} s free and {_fmt(ring_clamped.get(ref), '.3g')} s clamped, a "
+                   f"ratio of {_fmt(values['ring'].get(ref), '.3g')} ({said[robust[3]['holds']]}). The first swings "
+                   "are alike; the clamped frame swings slower and longer. Clamping the wheel removes its reaction: "
+                   f"the frame's inertia about the axle at the bottom rises from M22 - M12²/M11 = "
                    f"{m22 - m12**2 / m11:.3g} to M22 = {m22:.3g} kg m², so it swings slower (linearised about "
-                   "φ = π: "
-                   f"{lin[False]:.2f} rad/s free, {lin[True]:.2f} rad/s clamped) and falls out of step with the free "
-                   "response within a swing." + note)
-    return _claim(cid, claim, where, quantity, diff, verdict, explanation,
-                  [("highest pitch, free wheel (Fig. 7) [deg]", peak_free),
-                   ("highest pitch, clamped (Fig. 10) [deg]", peak_clamped)])
+                   f"φ = π: {lin[False]:.2f} rad/s free, {lin[True]:.2f} rad/s clamped) and falls out of step with "
+                   "the free response within a swing. By the largest difference alone:" + note)
+    return _claim(cid, claim, where, quantity, values["largest"], verdict, explanation,
+                  [("RMS |φ(free) - φ(clamped)| [deg]", values["rms"]),
+                   ("|highest pitch free - clamped| [deg]", values["peak"]),
+                   ("ringing time, free wheel (Fig. 7) [s]", ring_free),
+                   ("ringing time, clamped (Fig. 10) [s]", ring_clamped),
+                   ("ratio of the ringing times", values["ring"])], robust)
+
+
+#: "Observable in the damping": removing the friction changes the late swing (the run's second half) by at least
+#: this fraction, and the range of readings.
+OBSERVABLE_FRACTION, OBSERVABLE_RANGE = 0.10, (0.05, 0.50)
+
+
+def _late_swing(traj: Trajectory) -> tuple[float, float]:
+    """(largest |φ - π| [deg], peak-to-peak x [mm]) over the second half of a fall: what damping leaves."""
+    late = traj.t >= traj.t[-1] / 2
+    return (float(np.max(np.abs(traj.phi[late] - math.pi))) * _DEG, float(np.ptp(traj.x[late])) * 1e3)
+
+
+def _friction_observable(comparison: Comparison) -> dict[str, Any]:
+    cid = "fig7-friction-observable"
+    claim = ("The effects of both the linear and the rotational friction are observable in the damping of φ and x "
+             "respectively")
+    where = "Sec. 6.1, Fig. 7"
+    quantity = "change of the late swing when the friction is removed (fraction)"
+    sc = "fig7-open-loop"
+    why = _missing(comparison, sc)
+    why = why or _short(comparison, sc)
+    if why:
+        return _not_checkable(cid, claim, where, quantity, why)
+    scenario, ref = comparison.scenarios[sc], comparison.reference
+    params = _params_of(comparison, ref, sc)
+    base = _late_swing(comparison.references[sc])
+    change: dict[str, float | None] = {}
+    swings = {"as in use": base}
+    for key, name in (("mu_theta", "translational μθ"), ("mu_phi", "rotational μφ")):
+        if getattr(params.plant, key) == 0.0:
+            change[f"{name} on φ"] = change[f"{name} on x"] = None
+            continue
+        without = _late_swing(run_model(ref, scenario, params.replace(plant={key: 0.0})))
+        swings[f"without {name}"] = without
+        for i, q in enumerate(("φ", "x")):
+            change[f"{name} on {q}"] = abs(without[i] - base[i]) / base[i] if base[i] > 0 else None
+    lo, hi = OBSERVABLE_RANGE
+    # The sentence pairs them "respectively": the linear (translational, μθ) in φ, the rotational (μφ) in x.
+    robust = [reading("μθ (translational) observable in the damping of φ", change.get("translational μθ on φ"),
+                      OBSERVABLE_FRACTION, lo, hi, holds_if="above", spec=".1%"),
+              reading("μφ (rotational) observable in the damping of x", change.get("rotational μφ on x"),
+                      OBSERVABLE_FRACTION, lo, hi, holds_if="above", spec=".1%")]
+    verdict = combine({r["reading"]: r["holds"] for r in robust})
+    explanation = (f"Observable in the damping is taken to mean that removing the friction changes the late swing "
+                   f"(the second half of the {_duration(comparison, sc):g} s fall: the largest |φ - 180°| and the "
+                   f"peak-to-peak x) by at least {OBSERVABLE_FRACTION:.0%}, each on `{ref}`'s own runs. The sentence "
+                   "pairs them respectively: the linear (translational, μθ, rolling resistance) friction in φ and the "
+                   "rotational (μφ, bearing) friction in x. Removing μθ changes φ's late swing by "
+                   f"{_fmt(change.get('translational μθ on φ'), '.1%')} and x's by "
+                   f"{_fmt(change.get('translational μθ on x'), '.1%')}; removing μφ changes φ's by "
+                   f"{_fmt(change.get('rotational μφ on φ'), '.1%')} and x's by "
+                   f"{_fmt(change.get('rotational μφ on x'), '.1%')}. In the equations μφ acts on φ and μθ on the "
+                   "wheel, so the natural pairing is the other way round; μφ damps both, being the larger.")
+    return _claim(cid, claim, where, quantity, change, verdict, explanation,
+                  [(f"late swing {what}: largest |φ - 180°| [deg]", {"": v[0]}) for what, v in swings.items()]
+                  + [(f"late swing {what}: peak-to-peak x [mm]", {"": v[1]}) for what, v in swings.items()], robust)
+
+
+#: "The linear translation can be observed": the axle travels at least this far during the fall [mm] (Fig. 7's x
+#: axis spans tenths of a metre), and the range of readings.
+TRAVEL_MM, TRAVEL_RANGE_MM = 10.0, (1.0, 50.0)
+
+
+def _moves_whilst_resting(comparison: Comparison) -> dict[str, Any]:
+    cid = "fig7-moves-whilst-resting"
+    claim = "The linear translation of the frame can also be observed as it moves whilst coming to a rest"
+    where = "Sec. 6.1, Fig. 7"
+    quantity = "largest |x| during the fall [mm]"
+    sc = "fig7-open-loop"
+    why = _missing(comparison, sc)
+    why = why or _short(comparison, sc)
+    if why:
+        return _not_checkable(cid, claim, where, quantity, why)
+    travel, end_speed, passes = {}, {}, {}
+    for name, traj in _runs(comparison, sc).items():
+        if traj is None:
+            travel[name] = end_speed[name] = passes[name] = None
+            continue
+        travel[name] = float(np.max(np.abs(traj.x - traj.x[0]))) * 1e3
+        end_speed[name] = abs(float(np.gradient(traj.x, traj.t)[-1])) * 1e3
+        passes[name] = travel[name] >= TRAVEL_MM
+    verdict, note = _verdict_by_reference(comparison, passes)
+    ref = comparison.reference
+    robust = [reading("largest axle travel", travel.get(ref), TRAVEL_MM, *TRAVEL_RANGE_MM, holds_if="above",
+                      unit=" mm")]
+    explanation = (f"Observed is taken to mean that the axle travels at least {TRAVEL_MM:g} mm (a visible fraction "
+                   f"of Fig. 7's x axis) while the frame falls and comes to rest. `{ref}` travels up to "
+                   f"{_fmt(travel.get(ref), '.3g')} mm and ends moving at {_fmt(end_speed.get(ref), '.2g')} mm/s: the "
+                   "wheel rolls as the frame swings (their coupling M12 = mf rw rf cos φ) and stops as the swing "
+                   "dies out." + note)
+    return _claim(cid, claim, where, quantity, travel, verdict, explanation,
+                  [("axle speed at the end of the run [mm/s]", end_speed)], robust)
+
+
+#: "Then increases to the values shown in the graph": after it leaves the limit the control signal never returns
+#: to saturation and ends within this fraction of u_max of zero, with the range of readings.
+SHOWN_FRACTION, SHOWN_RANGE = 0.10, (0.02, 0.30)
+
+
+def _control_increases(comparison: Comparison) -> dict[str, Any]:
+    cid = "fig8-control-increases"
+    claim = "The control signal actually starts at -100 V, where it is saturated, and then increases to the values " \
+            "shown in the graph"
+    where = "Sec. 6.2, Fig. 8"
+    quantity = "largest |u| after the first second [V]"
+    sc = "fig8-closed-loop"
+    why = _missing(comparison, sc)
+    why = why or _short(comparison, sc)
+    if why:
+        return _not_checkable(cid, claim, where, quantity, why)
+    late_u, resaturates, passes = {}, {}, {}
+    for name, traj in _runs(comparison, sc).items():
+        if traj is None:
+            late_u[name] = resaturates[name] = passes[name] = None
+            continue
+        u_max = _params_of(comparison, name, sc).controller.u_max
+        at = np.abs(traj.u) >= u_max * (1 - 1e-12)
+        left = int(np.argmin(at)) if at[0] and not np.all(at) else 0
+        resaturates[name] = float(np.count_nonzero(at[left:]))
+        late = traj.t >= min(FAST_SETTLING_S, traj.t[-1] / 2)
+        late_u[name] = float(np.max(np.abs(traj.u[late])))
+        rises = bool(at[0]) and left > 0 and traj.u[left] > traj.u[0]
+        passes[name] = rises and resaturates[name] == 0 and late_u[name] <= SHOWN_FRACTION * u_max
+    verdict, note = _verdict_by_reference(comparison, passes)
+    ref = comparison.reference
+    u_max = _params_of(comparison, ref, sc).controller.u_max
+    robust = [reading("largest |u| after the first second, as a fraction of u_max",
+                      None if late_u.get(ref) is None else late_u[ref] / u_max, SHOWN_FRACTION, *SHOWN_RANGE,
+                      holds_if="below", spec=".2%")]
+    explanation = (f"Holds when the signal leaves -{u_max:g} V upwards, never saturates again, and after the first "
+                   f"second stays within {SHOWN_FRACTION:.0%} of the range (Fig. 8 shows only part of the y axis, "
+                   f"around zero). `{ref}` is at the limit for {_fmt(resaturates.get(ref), '.0f')} samples after "
+                   f"leaving it and within {_fmt(late_u.get(ref), '.3g')} V after the first second." + note)
+    return _claim(cid, claim, where, quantity, late_u, verdict, explanation,
+                  [("samples at the limit after first leaving it", resaturates)], robust)
