@@ -173,3 +173,19 @@ def test_a_random_sample_on_each_executor_equals_the_serial_one(tmp_path, capsys
     assert (tmp_path / executor / "sweep.csv").read_text() == (tmp_path / "serial" / "sweep.csv").read_text()
     assert len((tmp_path / "serial" / "sweep.csv").read_text().splitlines()) == 5
     capsys.readouterr()
+
+
+def test_the_default_gain_axis_is_the_unicycles_own(tmp_path, capsys):
+    """Without --axis the sweep spans half to twice the Kp in use (Table 3's 400:1600 on Table 3), so that it means
+    the same on any unicycle."""
+    from unicycle_xval.cli.sweep import main
+
+    params = tmp_path / "p.toml"
+    params.write_text("[controller]\nKp = 100.0\n")
+    assert main(["--simulator", "paper", "--phi0-deg=5:5:1", "--params", str(params), "--duration", "0.05",
+                 "--executor", "serial", "--out", str(tmp_path / "s")]) == 0
+    lines = (tmp_path / "s" / "sweep.csv").read_text().splitlines()
+    header = lines[0].split(",")
+    kps = [float(line.split(",")[header.index("controller.Kp")]) for line in lines[1:]]
+    assert kps == pytest.approx([50.0, 87.5, 125.0, 162.5, 200.0])
+    capsys.readouterr()

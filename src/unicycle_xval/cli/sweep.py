@@ -44,7 +44,8 @@ def _parser(prog: str) -> argparse.ArgumentParser:
     p.add_argument("--scenario", default="fig8-closed-loop", metavar="NAME", help="base scenario (default: fig8-closed-loop)")
     p.add_argument("--phi0-deg", default="-40:40:9", metavar="START:STOP:COUNT", help="initial pitch axis [deg]")
     p.add_argument("--axis", action="append", default=[], metavar="KEY=START:STOP:COUNT",
-                   help="a parameter axis, e.g. Kp=400:1600:5 or plant.mf=10:20:3 (repeatable; default: Kp=400:1600:5)")
+                   help="a parameter axis, e.g. Kp=400:1600:5 or plant.mf=10:20:3 (repeatable; default: Kp from half "
+                        "to twice the Kp in use, 5 points: 400:1600:5 on Table 3)")
     p.add_argument("--random", type=int, metavar="N", help="draw N points uniformly in the ranges instead of a grid")
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--duration", type=float, metavar="SECONDS", help="run length (default: the scenario's)")
@@ -67,7 +68,8 @@ def main(argv: Sequence[str] | None = None, prog: str = "sweep.py") -> int:
             raise BadInput(f"--workers: must be >= 1, got {args.workers}")
         params = load_params(args.params)
         axes: dict[str, tuple[float, float, int]] = {}
-        for item in args.axis or ["Kp=400:1600:5"]:
+        kp = params.controller.Kp  # the default axis is the unicycle's own gain, halved to doubled
+        for item in args.axis or [f"Kp={kp / 2!r}:{kp * 2!r}:5"]:
             key, sep, spec = item.partition("=")
             if not sep:
                 raise BadInput(f"--axis: expected KEY=START:STOP:COUNT, got {item!r}")
