@@ -99,3 +99,25 @@ def test_falling_past_the_holdable_pitch_ends_the_episode():
     while not ts.last():
         ts = env.step([0.0])
     assert ts.discount == 0.0 and abs(observe(ts, "pitch")) > env.task.terminate_pitch
+
+
+def test_the_task_renders_headless_with_no_variable_set():
+    """The package's one rendering policy (as the Gymnasium environment and the report's video): with MUJOCO_GL
+    unset, dm_control is given the first offscreen backend that works (EGL, else OSMesa) instead of its GLFW
+    default, which needs a display; MUJOCO_GL is left unset."""
+    import os
+    import subprocess
+    import sys
+
+    from conftest import require_that
+
+    from unicycle_xval.report import animate
+
+    require_that(animate.available() is None, what=f"an offscreen OpenGL context ({animate.available()})")
+    code = ("import os\nfrom unicycle_xval.integrations.dm import balance_environment\n"
+            "env = balance_environment(time_limit=0.1)\nenv.reset()\nimage = env.physics.render(48, 64)\n"
+            "assert image.shape == (48, 64, 3) and image.std() > 5\nprint('rendered', os.environ.get('MUJOCO_GL'))\n")
+    env = {k: v for k, v in os.environ.items() if k not in ("MUJOCO_GL", "PYOPENGL_PLATFORM", "DISPLAY")}
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=300, env=env,
+                         check=False)
+    assert out.returncode == 0 and out.stdout.split()[-2:] == ["rendered", "None"], out.stderr

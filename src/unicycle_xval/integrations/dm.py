@@ -50,14 +50,38 @@ from __future__ import annotations
 
 import math
 import os
+import sys
 
+import mujoco  # noqa: F401 - first, so that importing report.animate leaves MUJOCO_GL as the user set it
 import numpy as np
-from dm_control import composer, mjcf
-from dm_control.composer.observation import observable
-from dm_control.utils import rewards
 
-from .. import model_file as installed_model
-from ..core.params import DEFAULT, Params
+from ..report import animate
+
+
+def _import_dm_control() -> None:
+    """dm_control picks its GL backend once, when first imported, from ``MUJOCO_GL`` (unset: GLFW, which needs a
+    display). The package's one rendering policy (:func:`unicycle_xval.report.animate.backend`: the user's
+    ``MUJOCO_GL``, else EGL, else OSMesa) decides it here, and the process's environment is left as it was."""
+    if os.environ.get("MUJOCO_GL") is not None or "dm_control" in sys.modules:
+        return
+    try:
+        os.environ["MUJOCO_GL"] = animate.backend()
+    except animate.RenderUnavailable:
+        return  # no offscreen context at all: dm_control says so when asked to render
+    try:
+        import dm_control._render  # noqa: F401 - reads MUJOCO_GL now
+    finally:
+        os.environ.pop("MUJOCO_GL", None)
+
+
+_import_dm_control()
+
+from dm_control import composer, mjcf  # noqa: E402
+from dm_control.composer.observation import observable  # noqa: E402
+from dm_control.utils import rewards  # noqa: E402
+
+from .. import model_file as installed_model  # noqa: E402
+from ..core.params import DEFAULT, Params  # noqa: E402
 
 
 class Unicycle(composer.Entity):
