@@ -74,11 +74,15 @@ def test_the_control_signal_increases_to_small_values(table1):
     assert u[0] == -DEFAULT.controller.u_max and np.max(np.abs(u[t >= 1.0])) < 0.1 * DEFAULT.controller.u_max
 
 
-def test_the_control_signal_claim_is_contradicted_by_a_loop_that_keeps_saturating():
-    """A derivative filter far too slow for the gain (Tf = 0.2 s): the signal swings from limit to limit."""
-    ringing = DEFAULT.replace(controller={"Tf": 0.2})
-    c = _claim(_run(ringing, ["fig8-closed-loop"]), "fig8-control-increases")
-    assert c["verdict"] == "contradicted"
+def test_the_control_signal_claim_flips_when_the_loop_rings_or_saturates_again():
+    """A derivative filter far too slow (Tf = 0.2 s): the signal never saturates again but still swings by a
+    fifth of its range after the first second (mixed); a gain three times Table 3's with that filter: it
+    swings from limit to limit (contradicted)."""
+    slow = _claim(_run(DEFAULT.replace(controller={"Tf": 0.2}), ["fig8-closed-loop"]), "fig8-control-increases")
+    assert slow["verdict"] == "mixed" and [r["holds"] for r in slow["robustness"]] == [False, True]
+    wild = DEFAULT.replace(controller={"Kp": 2500.0, "Td": 0.3, "Tf": 0.1})
+    c = _claim(_run(wild, ["fig8-closed-loop"]), "fig8-control-increases")
+    assert c["verdict"] == "contradicted" and _detail(c, "samples at the limit")["lagrange"] > 10
 
 
 # --- Fig. 10 -----------------------------------------------------------------------------------------------------

@@ -430,14 +430,21 @@ def _control_increases(comparison: Comparison) -> dict[str, Any]:
         late_u[name] = float(np.max(np.abs(traj.u[late])))
         rises = bool(at[0]) and left > 0 and traj.u[left] > traj.u[0]
         passes[name] = rises and resaturates[name] == 0 and late_u[name] <= SHOWN_FRACTION * u_max
-    verdict, note = _verdict_by_reference(comparison, passes)
+    _, note = _verdict_by_reference(comparison, passes)
     ref = comparison.reference
     u_max = _params_of(comparison, ref, sc).controller.u_max
     robust = [reading("largest |u| after the first second, as a fraction of u_max",
                       None if late_u.get(ref) is None else late_u[ref] / u_max, SHOWN_FRACTION, *SHOWN_RANGE,
-                      holds_if="below", spec=".2%")]
+                      holds_if="below", spec=".2%"),
+              reading("samples at the limit after first leaving it", resaturates.get(ref), 0.0, 0.0, 10.0,
+                      holds_if="below", spec=".0f")]
+    traj = comparison.references[sc]
+    at = np.abs(traj.u) >= u_max * (1 - 1e-12)
+    rises = bool(at[0]) and not bool(np.all(at)) and traj.u[int(np.argmin(at))] > traj.u[0]
+    verdict = combine({r["reading"]: r["holds"] for r in robust}) if rises else "contradicted"
     explanation = (f"Holds when the signal leaves -{u_max:g} V upwards, never saturates again, and after the first "
-                   f"second stays within {SHOWN_FRACTION:.0%} of the range (Fig. 8 shows only part of the y axis, "
+                   f"second stays within {SHOWN_FRACTION:.0%} of the range (mixed when only one of the two holds; Fig. "
+                   "8 shows only part of the y axis, "
                    f"around zero). `{ref}` is at the limit for {_fmt(resaturates.get(ref), '.0f')} samples after "
                    f"leaving it and within {_fmt(late_u.get(ref), '.3g')} V after the first second." + note)
     return _claim(cid, claim, where, quantity, late_u, verdict, explanation,
