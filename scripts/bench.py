@@ -9,6 +9,9 @@
 4. The default comparison on worker processes (``--jobs``) against the same in one process (target <= 0.65 on
    2 cores).
 5. Sweep throughput, serial against a process pool on every core (target: parallel efficiency >= 80 %).
+6. The default run's time accounted for (its ``timings.json``: the references, the pairs' runs, error estimates,
+   judging and diagnosis summed over the workers, the claims, the report), against its physical floor, the
+   simulators' own runs divided over the workers (target <= 1.25x). ``--only split`` runs just this one.
 
 Figures 1 and 2 are medians of ``--repeats`` runs, A and B interleaved so that machine noise hits both alike;
 figure 3 is the median of ``--repeats // 2`` whole runs; figure 4 times one parallel and one serial sweep.
@@ -27,6 +30,7 @@ import tempfile
 import time
 from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -119,6 +123,26 @@ def parallel_run(jobs: int) -> dict[str, float]:
     return {"jobs": jobs, "serial_s": times[1], "parallel_s": times[jobs], "ratio": times[jobs] / times[1]}
 
 
+def default_run_split(jobs: int) -> dict[str, Any]:
+    """The default run (``unicycle-xval compare --no-video``, on ``jobs`` workers) timed whole, and its
+    ``timings.json``: where the wall time went, and the physical floor, the simulators' own runs (every pair's
+    and every reference's) divided over the workers, against which the whole run is set."""
+    from unicycle_xval.cli import main as cli
+
+    import contextlib
+    import io
+
+    with tempfile.TemporaryDirectory() as tmp, contextlib.redirect_stdout(io.StringIO()):  # not the matrix
+        t0 = time.perf_counter()
+        cli(["compare", "--out", str(Path(tmp) / "rep"), "--jobs", str(jobs), "--no-video", "--quiet"])
+        total = time.perf_counter() - t0
+        timing = json.loads((Path(tmp) / "rep" / "timings.json").read_text())
+    runs = timing["workers"]["run_s"] + sum(r["run_s"] for r in timing["references"])
+    floor = runs / max(1, jobs)
+    return {"jobs": jobs, "whole_run_s": total, "floor_s": floor, "ratio": total / floor,
+            "wall": timing["wall"], "workers": timing["workers"], "sections": timing["sections"]}
+
+
 def sweep_scaling(points: int, workers: int) -> dict[str, float]:
     config = SweepConfig(("mujoco",), duration_s=1.0, params=DEFAULT)
     pts = grid(list(np.linspace(-30, 30, points // 4)), Kp=[400.0, 800.0, 1200.0, 1600.0])
@@ -137,7 +161,15 @@ def main() -> int:
     p.add_argument("--sweep-points", type=int, default=80)
     p.add_argument("--workers", type=int, default=os.cpu_count() or 1)
     p.add_argument("--out", default="reports/bench.json")
+    p.add_argument("--only", choices=("split",), help="split: only the default run's time accounted for")
     args = p.parse_args()
+    if args.only == "split":
+        r = default_run_split(args.workers)
+        _print_split(r)
+        out = Path(args.out)
+        out.parent.mkdir(parents=True, exist_ok=True)
+        out.write_text(json.dumps({"default_run_split": r, "versions": package_versions()}, indent=2) + "\n")
+        return 0
 
     results = {"machine": {"cpus": os.cpu_count(), "python": platform.python_version(),
                            "platform": platform.platform()}, "versions": package_versions()}
@@ -153,6 +185,8 @@ def main() -> int:
     results["parallel_compare"] = parallel_run(args.workers)
     print("sweep serial vs process pool, target efficiency >= 80 %", file=sys.stderr)
     results["sweep"] = sweep_scaling(args.sweep_points, args.workers)
+    print(f"the default run on {args.workers} workers, its time accounted for", file=sys.stderr)
+    results["default_run_split"] = default_run_split(args.workers)
 
     print(f"\n{'figure':52s} {'ratio':>8s} {'target':>8s}")
     for name, r in results["harness_overhead"].items():
@@ -170,11 +204,23 @@ def main() -> int:
     r = results["sweep"]
     print(f"{'sweep parallel efficiency on ' + str(r['workers']) + ' processes':52s} {r['efficiency']:7.1%} "
           f"{'>= 80%':>8s}   ({r['serial_runs_per_s']:.1f} vs {r['parallel_runs_per_s']:.1f} runs/s)")
+    _print_split(results["default_run_split"])
     out = Path(args.out)
     out.parent.mkdir(parents=True, exist_ok=True)
     out.write_text(json.dumps(results, indent=2) + "\n")
     print(f"wrote {out}", file=sys.stderr)
     return 0
+
+
+def _print_split(r: dict[str, Any]) -> None:
+    print(f"\ndefault run on {r['jobs']} workers: {r['whole_run_s']:.1f} s, {r['ratio']:.2f}x its floor "
+          f"({r['floor_s']:.1f} s: the simulators' own runs over the workers; target <= 1.25x)")
+    for k, v in r["wall"].items():
+        print(f"  wall   {k:24s} {v:7.2f} s")
+    for k, v in r["workers"].items():
+        print(f"  pairs  {k:24s} {v:7.2f} s  (summed over the workers)")
+    for k, v in r["sections"].items():
+        print(f"  report {k:24s} {v:7.2f} s")
 
 
 if __name__ == "__main__":

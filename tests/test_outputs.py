@@ -154,3 +154,27 @@ def test_a_failed_swap_puts_the_previous_report_back(small_comparison, tmp_path,
         write_outputs(small_comparison, out)
     monkeypatch.undo()
     assert _snapshot(out) == before and not list(tmp_path.glob(".rep.*"))
+
+
+def test_timings_json_accounts_for_the_run(tmp_path, capsys):
+    """timings.json says where the run's time went: the phases of the main process, the pairs' parts summed over
+    the workers (each pair's own parts add up to them), every section and reference."""
+    import json
+
+    from unicycle_xval.cli.compare import main
+
+    out = tmp_path / "rep"
+    assert main(["--simulator", "paper", "--simulator", "mujoco", "--scenario", "fig7-open-loop", "--duration", "0.2",
+                 "--no-video", "--jobs", "1", "--quiet", "--out", str(out)]) in (0, 1)
+    t = json.loads((out / "timings.json").read_text())
+    assert {"references_wall_s", "pairs_wall_s", "claims_s", "trajectories_s", "report_s", "summary_s"} <= set(t["wall"])
+    assert set(t["sections"]) == {"paper_claims", "videos", "paper_figures"} and t["jobs"] == 1
+    assert [(p["scenario"], p["simulator"]) for p in t["pairs"]] == [("fig7-open-loop", "paper"),
+                                                                      ("fig7-open-loop", "mujoco")]
+    for part in ("run_s", "estimate_s", "judge_s", "diagnosis_s"):
+        assert t["workers"][part] == sum(p[part] for p in t["pairs"]) and all(p[part] >= 0 for p in t["pairs"])
+    for p in t["pairs"]:
+        assert p["run_time_s"] == pytest.approx(p["run_s"] + p["estimate_s"])
+    assert t["references"][0]["scenario"] == "fig7-open-loop" and t["references"][0]["run_s"] > 0
+    assert sum(t["workers"].values()) <= t["wall"]["pairs_wall_s"] * 1.01  # one process: the parts fit its wall
+    capsys.readouterr()

@@ -11,6 +11,7 @@ import argparse
 import contextlib
 import math
 import sys
+import time
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Iterator, Sequence
@@ -226,7 +227,9 @@ def _main(argv: Sequence[str] | None, prog: str) -> int:
             if not args.quiet:
                 print("the Section 7.2 study ...", file=sys.stderr, flush=True)
             names = list(dict.fromkeys([args.reference, *args.simulator]))
+            t_study = time.perf_counter()
             comparison.sections.append(study.run(names, params, jobs=args.jobs))
+            comparison.timings["study_s"] = time.perf_counter() - t_study
         with _paper_sections(comparison, args, prog):
             write_outputs(comparison, Path(args.out), force=args.force, provenance=_provenance(args, argv, prog))
     except OutputError as exc:
@@ -263,6 +266,7 @@ def _paper_sections(comparison: Comparison, args: argparse.Namespace, prog: str)
 
     rider = "rider-mass-improves-stability"
     pool = future = None
+    t0 = time.perf_counter()
     fig8 = comparison.scenarios.get("fig8-closed-loop")
     claims: Any
     if fig8 is None or fig8.duration_s < SCENARIOS[fig8.name].duration_s:  # its own runs: only in a full run
@@ -292,6 +296,7 @@ def _paper_sections(comparison: Comparison, args: argparse.Namespace, prog: str)
                 return paper_claims(comparison, computed=done)
 
             figures_claims = list(done.values())
+    comparison.timings["claims_s"] = time.perf_counter() - t0  # those computed here (the rider's may go on elsewhere)
     comparison.sections += [ClaimsSection(claims), VideoSection(comparison, enabled=not args.no_video, prog=prog),
                             PaperFiguresSection(comparison, figures_claims)]
     try:

@@ -11,6 +11,7 @@ diagnosis's numbers (:mod:`unicycle_xval.judge.diagnose`), and judges (:func:`ju
 from __future__ import annotations
 
 import math
+import time
 from typing import Any, Callable, Mapping, Sequence
 
 from ..core.modelcard import AS_WRITTEN, PLANT_KEYS, SAME, ModelCard
@@ -79,6 +80,8 @@ def compare(
     used: dict[str, Scenario] = {}
     notes: list[Note] = []
     runner = PairRunner(simulator_options)
+    reference_timing: list[dict[str, Any]] = []
+    t0 = time.perf_counter()
     try:
         tasks = []
         for item in scenarios:
@@ -87,10 +90,12 @@ def compare(
             own = scenario.params_for(params)  # the scenario's variant of the parameters, if it has one
             r = runner.reference(reference, scenario, own, verbose=verbose)
             refs[scenario.name] = r.traj
+            reference_timing.append({"scenario": scenario.name, **r.timing})
             notes += r.notes
             tasks += [PairTask(len(tasks) + i, scenario, sim, reference, own,
                                scenario.params_for(simulator_params.get(sim, params)), simulator_options, tolerances,
                                r, verbose) for i, sim in enumerate(simulators)]
+        t_refs = time.perf_counter()
         if jobs <= 1:
             results = []
             for task in tasks:
@@ -101,6 +106,8 @@ def compare(
             results = run_pairs(tasks, jobs=jobs, timeout=pair_timeout, progress=progress)
     finally:
         runner.close()
+    timings = {"references_wall_s": t_refs - t0, "pairs_wall_s": time.perf_counter() - t_refs, "jobs": jobs,
+               "references": reference_timing}
     by_scenario_notes = {sc: [n for n in notes if n.scenario == sc] for sc in used}
     for task, result in zip(tasks, results):
         _expect(result, task, tolerances, unrepresented, by_scenario_notes[task.scenario.name], full_duration)
@@ -111,7 +118,7 @@ def compare(
             result.causes = ["defaults", *result.causes]
             result.diagnosis = f"{why}. {result.diagnosis}"
     return Comparison(reference, params, simulator_params, results, refs, used, simulator_options, model_cards,
-                      notes)
+                      notes, timings=timings)
 
 
 def _expect(result: PairResult, task: PairTask, tolerances: Tolerances, unrepresented: Mapping[str, str],

@@ -124,6 +124,7 @@ class _Reference:
     estimate: dict[str, float] | None
     shadow_rad: float
     notes: list[Note]
+    timing: dict[str, float] = dataclasses.field(default_factory=dict)  # [s]: run, estimate, shadow
 
 
 def _estimate(plants: _Plants, name: str, traj: Trajectory, scenario: Scenario, params: Params
@@ -185,12 +186,16 @@ class PairRunner:
 def _reference(plants: _Plants, name: str, plant: Plant, scenario: Scenario, params: Params,
                say: Callable[[float, float], None] | None = None) -> _Reference:
     """The reference on one scenario: its trajectory, its own error estimate, its shadow, its notes."""
+    t0 = time.perf_counter()
     traj = simulate(plant, scenario, params, progress=say)
+    t1 = time.perf_counter()
     estimate = _estimate(plants, name, traj, scenario, params)
+    t2 = time.perf_counter()
     shadow = simulate(plant, dataclasses.replace(scenario, phi0_rad=scenario.phi0_rad + diagnose.SHADOW_RAD),
                       params)
+    timing = {"run_s": t1 - t0, "estimate_s": t2 - t1, "shadow_s": time.perf_counter() - t2}
     return _Reference(traj, estimate, float(np.max(np.abs(shadow.phi - traj.phi))),
-                      reference_notes(traj, scenario, params))
+                      reference_notes(traj, scenario, params), timing)
 
 
 #: A run longer than this [s of simulated time] reports its progress (with ``verbose``).
@@ -223,11 +228,14 @@ def _pair(plants: _Plants, ref_plant: Plant, r: _Reference, sim: str, reference:
     try:
         if sim == reference and sim_params == params:
             plant, traj, estimate = ref_plant, r.traj, r.estimate
+            t_run = t0
         else:
             plant = plants.get(sim, sim_params)
             traj = simulate(plant, scenario, sim_params, progress=say)
+            t_run = time.perf_counter()
             estimate = _estimate(plants, sim, traj, scenario, sim_params)
-        run_time = time.perf_counter() - t0
+        t_estimate = time.perf_counter()
+        run_time = t_estimate - t0
         rw = float(getattr(plant, "rw", sim_params.plant.rw))
         bars = tolerances.bars(sim, reference, estimate=estimate, reference_estimate=r.estimate, rw=rw)
         result = judge(traj, r.traj, reference, bars)
@@ -241,6 +249,7 @@ def _pair(plants: _Plants, ref_plant: Plant, r: _Reference, sim: str, reference:
                           diagnosis=_one_line(exc), causes=["engine-failed"])
     result.run_time_s = run_time
     result.bars = bars
+    t_judged = time.perf_counter()
     try:
         terms = diagnose.term_table(plant, ref_plant, r.traj, scenario)
         accel = diagnose.acceleration_differences(plant, ref_plant, r.traj, scenario) if terms is None else None
@@ -255,4 +264,8 @@ def _pair(plants: _Plants, ref_plant: Plant, r: _Reference, sim: str, reference:
                                                 known.explanation if known else None)
     except Exception as exc:  # the verdict stands; say why there is no diagnosis
         result.diagnosis = f"diagnosis failed: {_one_line(exc)}"
+    # where the pair's time went [s]: the simulator's run (its plant built), its error-estimate twin, the judging
+    # (bars, metrics, the per-step parity from the reference's states), the diagnosis (terms, contact, causes)
+    result.timing = {"run_s": t_run - t0, "estimate_s": t_estimate - t_run, "judge_s": t_judged - t_estimate,
+                     "diagnosis_s": time.perf_counter() - t_judged}
     return result

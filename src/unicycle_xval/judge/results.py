@@ -40,7 +40,8 @@ class PairResult:
     first_exceedance: tuple[float, str] | None = None
     figures: dict[str, float | None] = field(default_factory=dict)
     trajectory: Trajectory | None = None
-    run_time_s: float = 0.0
+    run_time_s: float = 0.0  # the simulator's run and its error estimate [s]
+    timing: dict[str, float] = field(default_factory=dict)  # [s]: run, estimate, judge, diagnosis (judge.pairs)
     #: why the expected verdict is what it is, when it is not plain agreement (a known discrepancy, physics the
     #: reference cannot represent); ``lenient``: an expected difference may also not show (then "agree" is fine)
     expected_reason: str = ""
@@ -90,6 +91,8 @@ class Comparison:
     reference_notes: list[Any] = field(default_factory=list)  # validity.Note
     unavailable: Mapping[str, str] = field(default_factory=dict)  # simulator -> why it was left out
     sections: list[Section] = field(default_factory=list)  # studies run beside the pairs (e.g. --study)
+    #: where the run's wall time went [s] (timings.json): the references, the pairs, each section, the writing
+    timings: dict[str, Any] = field(default_factory=dict)
 
     @property
     def all_as_expected(self) -> bool:

@@ -35,16 +35,20 @@ class Guarded:
         self.section, self.key = section, section.key
         self.placement = getattr(section, "placement", "end")
         self.error: str | None = None
+        self.seconds = 0.0  # the time its blocks and JSON took (timings.json)
 
     def _failed(self, exc: Exception) -> None:
         self.error = f"{type(exc).__name__}: {exc}".splitlines()[0][:500]
 
     def blocks(self, folder: Path) -> list[Any]:
         if self.error is None:
+            t0 = time.perf_counter()
             try:
                 return self.section.blocks(folder)
             except Exception as exc:  # noqa: BLE001 - one part failing must not take the report down
                 self._failed(exc)
+            finally:
+                self.seconds += time.perf_counter() - t0
         from .document import Heading, Text
 
         return [Heading(f"{self.key}: not computed"),
@@ -53,10 +57,13 @@ class Guarded:
 
     def to_json(self) -> dict[str, Any]:
         if self.error is None:
+            t0 = time.perf_counter()
             try:
                 return self.section.to_json()
             except Exception as exc:  # noqa: BLE001
                 self._failed(exc)
+            finally:
+                self.seconds += time.perf_counter() - t0
         return {"error": self.error}
 
 
@@ -89,6 +96,7 @@ def summary(comparison: Comparison, provenance: Provenance | None = None) -> dic
 
 
 def _write_tree(comparison: Comparison, root: Path, *, report: bool, provenance: Provenance | None = None) -> None:
+    t0 = time.perf_counter()
     for r in comparison.results:
         if r.trajectory is not None:
             r.trajectory.write_csv(root / "trajectories" / r.scenario / f"{r.simulator}.csv")
@@ -96,14 +104,31 @@ def _write_tree(comparison: Comparison, root: Path, *, report: bool, provenance:
         path = root / "trajectories" / scenario / f"{comparison.reference}.csv"
         if not path.exists():
             ref.write_csv(path)
+    t1 = time.perf_counter()
     if report:  # first: a section may say in summary.json what its report part wrote (a video, or why not)
         write_report(comparison, root, provenance=provenance)
+    t2 = time.perf_counter()
     atomic.write_text(root / "summary.json",
                       json.dumps(summary(comparison, provenance), indent=2) + "\n")
+    phases = {**comparison.timings, "trajectories_s": t1 - t0, "report_s": t2 - t1,
+              "summary_s": time.perf_counter() - t2}
     # Wall-clock times vary from run to run: apart, so that everything else is the same for the same inputs.
-    timings = [{"scenario": r.scenario, "simulator": r.simulator, "run_time_s": r.run_time_s}
-               for r in comparison.results]
-    atomic.write_text(root / "timings.json", json.dumps(timings, indent=2) + "\n")
+    atomic.write_text(root / "timings.json", json.dumps(timings(comparison, phases), indent=2) + "\n")
+
+
+def timings(comparison: Comparison, phases: dict[str, Any]) -> dict[str, Any]:
+    """What ``timings.json`` holds: where the run's time went [s]. ``wall``: the phases of this process (the
+    references, the pairs, the sections' own work, the report and summary writing; ``report_s`` includes the
+    sections drawn into it); ``workers``: the pairs' time summed over the workers, by part; then every section,
+    reference and pair."""
+    parts = ("run_s", "estimate_s", "judge_s", "diagnosis_s")
+    sections = {s.key: round(getattr(s, "seconds", 0.0), 6) for s in comparison.sections}
+    wall = {k: v for k, v in phases.items() if k.endswith("_s")}
+    workers = {part: sum(r.timing.get(part, 0.0) for r in comparison.results) for part in parts}
+    return {"wall": wall, "jobs": phases.get("jobs", 1), "workers": workers, "sections": sections,
+            "references": phases.get("references", []),
+            "pairs": [{"scenario": r.scenario, "simulator": r.simulator, "run_time_s": r.run_time_s, **r.timing}
+                      for r in comparison.results]}
 
 
 #: The list of every file a report holds, written last into it: what the next run may replace.
