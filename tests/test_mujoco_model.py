@@ -144,3 +144,19 @@ def test_the_model_files_are_valid_xml_to_every_parser(name):
     ET.parse(path)
     lxml.parse(str(path))
     _dm_control_mjcf().from_path(str(path))
+
+
+def test_a_thin_disk_wheel_of_any_mass_compiles():
+    """The fuzzer's case: Table 1's disk ratio on a 4.069 kg wheel rounded the scaled out-of-plane inertias an ulp
+    below the triangle inequality and MuJoCo refused the model; every scaled inertia now satisfies it."""
+    import numpy as np
+
+    from unicycle_xval.core.params import DEFAULT
+    from unicycle_xval.core.simulators import make_plant
+    from unicycle_xval.engines.mujoco_model import _scaled_inertia
+
+    for mw, iw in ((4.069, 0.084), (37.25, 0.6187), (10.82, 0.1117)):
+        x, y, z = _scaled_inertia(np.array([0.5, 1.0, 0.5]), iw)
+        assert x + z >= y == iw and abs(x - z) < 1e-15 * max(1.0, y)
+        with make_plant("mujoco", DEFAULT.replace(plant={"mw": mw, "Iw": iw})) as plant:
+            assert plant.observe().state.shape == (4,)

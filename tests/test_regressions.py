@@ -53,3 +53,10 @@ def test_a_regression_case_gives_a_complete_report(path, tmp_path, capsys):
     rider = claims["rider-mass-improves-stability"]  # its own runs, on this unicycle's own scale
     assert rider["verdict"] != "not checkable"
     assert set(rider["values"]) == {f"mf = {m:g} kg" for m in rider_masses(load_params(path).plant.mf)}
+
+
+def test_a_thin_disk_wheel_is_run_not_refused(tmp_path):
+    """The fuzzer's case (a wheel of Table 1's disk ratio on another mass, refused by MuJoCo for an ulp): compare
+    now runs it to a complete report."""
+    checked = check(read_case(FOLDER / "fuzz-thin-disk-wheel.toml"), tmp_path)
+    assert checked.compare_code in (0, 1) and not checked.problems, checked.refused

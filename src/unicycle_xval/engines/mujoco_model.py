@@ -243,9 +243,16 @@ def apply_params(spec: mujoco.MjSpec, params: Params) -> None:
 
 
 def _scaled_inertia(inertia: np.ndarray, about_y: float) -> list[float]:
-    """Principal inertias (x, y, z) [kg m^2] with the y one set to ``about_y`` and x, z scaled alike."""
+    """Principal inertias (x, y, z) [kg m^2] with the y one set to ``about_y`` and x, z scaled alike.
+
+    A thin disk sits exactly on the triangle inequality (x + z = y), which MuJoCo enforces: scaled, the sum can
+    round an ulp below y and the model is refused (the fuzzer found 8 such wheels in 200 drawn unicycles). Then x
+    is raised by those ulps, which no planar joint sees."""
     scale = about_y / inertia[1]
-    return [inertia[0] * scale, about_y, inertia[2] * scale]
+    x, z = float(inertia[0] * scale), float(inertia[2] * scale)
+    while x + z < about_y and inertia[0] + inertia[2] >= inertia[1]:
+        x = float(np.nextafter(x, np.inf))
+    return [x, about_y, z]
 
 
 def _replace_fixed_tendon(spec: mujoco.MjSpec, name: str, coefs: dict[str, float]) -> None:
