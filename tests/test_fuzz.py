@@ -148,3 +148,18 @@ def test_the_fast_profile_finds_nothing(tmp_path, capsys):
     data = json.loads((out / "fuzz.json").read_text())
     assert data["found"] == [] and code == 0, (out / "fuzz.md").read_text()
     assert data["examples"] == 3 and (out / "fuzz.md").is_file()
+
+
+def test_a_simulator_refusing_a_valid_unicycle_is_found(tmp_path, monkeypatch):
+    """A deliberate fault: MuJoCo's model builder refuses every plant. compare says so in one line (exit 2), and
+    the fuzzer calls it a problem, since every drawn unicycle is valid."""
+    import unicycle_xval.engines.mujoco_model as mm
+
+    def refuse(*args, **kwargs):
+        raise ValueError("a deliberate refusal")
+
+    monkeypatch.setattr(mm, "apply_params", refuse)
+    problems, outcome = fuzzcheck.check_compare(_small_draw(), _params(tmp_path), tmp_path)
+    assert outcome.code == 2
+    assert [p.kind for p in problems] == ["compare: a simulator refuses a valid unicycle"]
+    assert "mujoco" in problems[0].detail and "a deliberate refusal" in problems[0].detail

@@ -5,7 +5,7 @@ For every draw:
 
 - ``compare`` on its scenario with every available simulator ends with exit 0 or 1 and a complete report
   (every pair, ``summary.json``, ``report.md``, ``report.html``, every section computed or saying why not), or
-  with exit 2 and one line; never an exception;
+  with exit 2 and one line; never an exception; and no simulator refuses the (valid) unicycle;
 - every ``flagged`` pair has causes, every ``failed`` one a diagnosis, and a pair that is not as expected is put
   down to a physical cause (:data:`PHYSICAL`);
 - one pair run alone gives the same numbers as in the full run, and (``check_jobs``) ``--jobs 2`` writes the same
@@ -117,6 +117,9 @@ def check_compare(draw: Draw, params: Path, folder: Path) -> tuple[list[Problem]
     out = folder / "compare"
     outcome = run_command(_compare_argv(draw, params, out, "--jobs", "1"))
     problems = _ended_well("compare", outcome)
+    line = refusal(outcome) or ""
+    if ": error: --simulator " in line:  # a drawn unicycle is valid: an engine the suite sets up must take it
+        problems.append(Problem("compare: a simulator refuses a valid unicycle", line.split(": error: ", 1)[1]))
     if problems or outcome.code == 2:
         return problems, outcome
     missing = [name for name in REPORT_FILES if not (out / name).is_file()]
