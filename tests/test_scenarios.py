@@ -68,3 +68,18 @@ def test_paper_and_lagrange_differ_by_degrees_at_large_angles(run, scenario):
 def test_paper_and_lagrange_agree_at_small_angles(run):
     diff = math.degrees(np.max(np.abs(run("paper", "small-angle-5deg").phi - run("lagrange", "small-angle-5deg").phi)))
     assert 1e-3 < diff < 0.01  # ~0.006 deg: the sin^2(phi) term is small, but not zero
+
+
+def test_the_coulomb_cogging_variant_applies_to_a_hub_with_less_static_friction():
+    """The variant sets the hub's kinetic friction to 10 % of full scale; on a unicycle whose own hub holds less
+    statically (refused up front before: static below kinetic), its static friction is raised to match."""
+    from unicycle_xval.core.params import DEFAULT
+    from unicycle_xval.core.scenarios import SCENARIOS, inapplicable
+
+    sc = SCENARIOS["fig14-coulomb-cogging"]
+    weak = DEFAULT.replace(plant={"hub_coulomb_Nm": 1.0, "hub_static_Nm": 1.5})
+    assert inapplicable(sc, weak) is None
+    p = sc.params_for(weak).plant
+    assert p.hub_coulomb_Nm == p.hub_static == 0.1 * DEFAULT.controller.tau_full_scale
+    strong = DEFAULT.replace(plant={"hub_coulomb_Nm": 1.0, "hub_static_Nm": 8.0})
+    assert sc.params_for(strong).plant.hub_static == 8.0  # a stronger hub keeps its own

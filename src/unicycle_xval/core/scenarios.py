@@ -112,8 +112,10 @@ VARIANTS: dict[str, Variant] = {
                          "the IMU at 300 Hz, each sample 5 ms late"),
     "coulomb-cogging": Variant(
         _plant(hub_coulomb_Nm=lambda p, sc: COULOMB_OF_FULL_SCALE * p.controller.tau_full_scale,
+               # static at least the new kinetic (a hub of the parameters in use may have less: the fuzzer)
+               hub_static_Nm=lambda p, sc: max(p.plant.hub_static, COULOMB_OF_FULL_SCALE * p.controller.tau_full_scale),
                cogging_Nm=lambda p, sc: COGGING_OF_FULL_SCALE * p.controller.tau_full_scale),
-        "hub Coulomb friction 10 % and cogging 3 % of the motor's full-scale torque"),
+        "hub Coulomb friction 10 % and cogging 3 % of the motor's full-scale torque (static friction at least that)"),
     "traction-limit": Variant(_plant(mu_tyre=lambda p, sc: 0.5 * start_traction(p, sc)),
                               "a tyre friction half the traction the saturated start needs: the wheel must slip"),
 }
