@@ -163,3 +163,17 @@ def test_a_simulator_refusing_a_valid_unicycle_is_found(tmp_path, monkeypatch):
     assert outcome.code == 2
     assert [p.kind for p in problems] == ["compare: a simulator refuses a valid unicycle"]
     assert "mujoco" in problems[0].detail and "a deliberate refusal" in problems[0].detail
+
+
+def test_the_reference_refusing_a_plant_too_stiff_for_it_is_not_a_problem(tmp_path, monkeypatch):
+    """Up front, in one line: what the issue asks of a plant the reference cannot resolve; an engine refusing it
+    is a problem."""
+    stiff = ("unicycle-xval compare: error: --simulator lagrange: plant: its fastest time scale, 2.8e-05 s (from "
+             "If, mf, rf, g and the hub), would need 363 RK4 sub-steps per control interval, more than the 200 the "
+             "analytic reference allows\n")
+    monkeypatch.setattr(fuzzcheck, "run_command", lambda argv: fuzzcheck.Outcome(2, stiff))
+    assert fuzzcheck.check_compare(_small_draw(), _params(tmp_path), tmp_path)[0] == []
+    engine = stiff.replace("--simulator lagrange", "--simulator drake")
+    monkeypatch.setattr(fuzzcheck, "run_command", lambda argv: fuzzcheck.Outcome(2, engine))
+    (problem,) = fuzzcheck.check_compare(_small_draw(), _params(tmp_path), tmp_path)[0]
+    assert problem.kind == "compare: a simulator refuses a valid unicycle" and problem.detail.startswith("--simulator drake")

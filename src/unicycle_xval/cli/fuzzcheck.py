@@ -118,7 +118,9 @@ def check_compare(draw: Draw, params: Path, folder: Path) -> tuple[list[Problem]
     outcome = run_command(_compare_argv(draw, params, out, "--jobs", "1"))
     problems = _ended_well("compare", outcome)
     line = refusal(outcome) or ""
-    if ": error: --simulator " in line:  # a drawn unicycle is valid: an engine the suite sets up must take it
+    named = line.partition(": error: --simulator ")[2].partition(":")[0]
+    if named and named != "lagrange":  # a drawn unicycle is valid: an engine the suite sets up must take it (the
+        # reference may refuse a plant too stiff for its RK4 sub-steps, up front: what the issue asks of it)
         problems.append(Problem("compare: a simulator refuses a valid unicycle", line.split(": error: ", 1)[1]))
     if problems or outcome.code == 2:
         return problems, outcome
