@@ -194,7 +194,7 @@ def main(argv: Sequence[str] | None = None, prog: str = "fuzz.py") -> int:
         try:
             import hypothesis  # noqa: F401
         except ImportError:
-            raise BadInput("needs Hypothesis: python -m pip install hypothesis") from None
+            raise BadInput("needs Hypothesis: python -m pip install -e \".[fuzz]\" (or hypothesis)") from None
     except BadInput as exc:
         print(f"{prog}: error: {exc}", file=sys.stderr)
         return 2
