@@ -148,6 +148,7 @@ def test_the_fast_profile_finds_nothing(tmp_path, capsys):
     data = json.loads((out / "fuzz.json").read_text())
     assert data["found"] == [] and code == 0, (out / "fuzz.md").read_text()
     assert data["examples"] == 3 and (out / "fuzz.md").is_file()
+    assert data["failing_outputs"] is None  # nothing failed: no case's outputs are left behind
 
 
 def test_a_simulator_refusing_a_valid_unicycle_is_found(tmp_path, monkeypatch):
@@ -177,3 +178,26 @@ def test_the_reference_refusing_a_plant_too_stiff_for_it_is_not_a_problem(tmp_pa
     monkeypatch.setattr(fuzzcheck, "run_command", lambda argv: fuzzcheck.Outcome(2, engine))
     (problem,) = fuzzcheck.check_compare(_small_draw(), _params(tmp_path), tmp_path)[0]
     assert problem.kind == "compare: a simulator refuses a valid unicycle" and problem.detail.startswith("--simulator drake")
+
+
+def test_a_campaign_keeps_only_the_failing_cases_outputs(tmp_path, monkeypatch):
+    """Each case writes a report (a few MB): a passing one is removed at once, a failing one kept for a look, and
+    a campaign with nothing failing leaves no folder behind. (The check itself is a stand-in: no simulation.)"""
+    def stand_in(failing):
+        def check(draw, folder):
+            folder.mkdir(parents=True)
+            (folder / "report.md").write_text("a report")
+            problems = [fuzzcheck.Problem("compare: deliberate", "a stand-in")] if failing(draw) else []
+            return fuzzcheck.Checked(problems, 0)
+        return check
+
+    monkeypatch.setattr(fuzz, "check", stand_in(lambda d: False))
+    clean = fuzz.campaign(3, 0, verbose=False, work=str(tmp_path / "clean"))
+    assert clean.found == {} and clean.kept is None and not (tmp_path / "clean").exists()
+    monkeypatch.setattr(fuzz, "check", stand_in(lambda d: d.scenario != "fig7-open-loop"))
+    dirty = fuzz.campaign(20, 1, shrink_budget_s=0.0, verbose=False, work=str(tmp_path / "dirty"))
+    assert list(dirty.found) == ["compare: deliberate"] and dirty.kept == str(tmp_path / "dirty")
+    kept = list((tmp_path / "dirty").iterdir())
+    assert kept and all((k / "report.md").is_file() for k in kept)
+    smallest, _ = dirty.found["compare: deliberate"]
+    assert smallest.scenario != "fig7-open-loop"  # Hypothesis's smallest failing case is one that fails

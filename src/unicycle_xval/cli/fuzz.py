@@ -16,6 +16,7 @@ from __future__ import annotations
 import argparse
 import hashlib
 import json
+import shutil
 import sys
 import tempfile
 import time
@@ -47,6 +48,7 @@ class Campaign:
     refusals: Counter = field(default_factory=Counter)
     found: dict[str, tuple[Draw, str]] = field(default_factory=dict)  # kind -> (smallest case, detail)
     seconds: float = 0.0
+    kept: str | None = None  # the folder holding the failing cases' outputs
 
     def merge(self, other: "Campaign") -> None:
         self.examples += other.examples
@@ -55,6 +57,7 @@ class Campaign:
         for kind, case in other.found.items():
             self.found.setdefault(kind, case)
         self.seconds += other.seconds
+        self.kept = self.kept or other.kept
 
 
 class _Found(Exception):
@@ -93,6 +96,8 @@ def campaign(examples: int, seed: int, *, shrink_budget_s: float = 120.0, verbos
         folder = root / f"case-{len(seen):04d}"
         outcome = check(draw, folder)
         seen[key] = outcome
+        if not outcome.problems:  # a few MB each: only a failing case's outputs are kept, for a look
+            shutil.rmtree(folder, ignore_errors=True)
         if len(seen) <= examples or outcome.problems:
             result.examples += 1
             result.codes[str(outcome.compare_code)] += 1
@@ -126,7 +131,11 @@ def campaign(examples: int, seed: int, *, shrink_budget_s: float = 120.0, verbos
         _, rest = group.split(_Found)
         if rest is not None:
             raise rest from None
+    finally:
+        if root.is_dir() and not any(root.iterdir()):
+            root.rmdir()
     result.seconds = time.perf_counter() - start
+    result.kept = str(root) if root.is_dir() else None
     return result
 
 
@@ -142,6 +151,7 @@ def _campaign_json(c: Campaign) -> dict[str, Any]:
         "refusals": dict(c.refusals.most_common()),
         "found": [{"kind": kind, "detail": detail, "case": draw.to_json(), "summary": draw.summary()}
                   for kind, (draw, detail) in sorted(c.found.items())],
+        "failing_outputs": c.kept,
     }
 
 
@@ -158,6 +168,8 @@ def _markdown(data: dict[str, Any], command: str) -> str:
     else:
         lines += [f"{len(data['found'])} problem(s) found, each with its smallest case:", ""]
         lines += [f"- **{f['kind']}**: {f['detail']}  \n  case: {f['summary']}" for f in data["found"]]
+        if data.get("failing_outputs"):
+            lines += ["", f"The failing cases' outputs are in `{data['failing_outputs']}`."]
     return "\n".join(lines) + "\n"
 
 
