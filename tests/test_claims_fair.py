@@ -219,3 +219,19 @@ def test_every_claim_about_a_response_needs_the_papers_five_seconds():
                 "fig10-little-difference", "clamped-fast-smooth"):
         claim = _claim(c, cid)
         assert claim["verdict"] == "not checkable" and "shorter than the 5 s" in claim["explanation"], cid
+
+
+def test_a_claim_whose_own_runs_are_refused_is_not_checkable_with_its_quote(table1, monkeypatch):
+    """On a unicycle the reference refuses for a claim's own runs (a deliberate refusal here), the claim is not
+    checkable, says why, and keeps its quote, section and quantity; every other claim is judged as before."""
+    import unicycle_xval.studies.claims.responses as responses
+
+    def refuse(*args, **kwargs):
+        raise ValueError("plant: a deliberate refusal")
+
+    monkeypatch.setattr(responses, "run_model", refuse)
+    c = _claim(table1, "fig7-friction-observable")
+    assert c["verdict"] == "not checkable" and "a deliberate refusal" in c["explanation"]
+    assert c["claim"].startswith("The effects of both the linear") and c["where"] == "Sec. 6.1, Fig. 7"
+    assert c["quantity"].startswith("change of the late swing")
+    assert _claim(table1, "fig7-moves-whilst-resting")["verdict"] == "holds"

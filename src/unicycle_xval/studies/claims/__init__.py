@@ -39,10 +39,12 @@ readings, and one row of :data:`CLAIMS`.
 
 from __future__ import annotations
 
+import dataclasses
 from typing import Any, Callable, Iterable, Mapping, Sequence
 
 from ...judge.results import Comparison
-from .common import CLAIM_KEYS, CLAIM_VERDICTS, RIDER_EXTRA_THIRDS, _fmt, lower_gain_margin, rider_masses
+from .common import (
+    CLAIM_KEYS, CLAIM_VERDICTS, RIDER_EXTRA_THIRDS, _fmt, _not_checkable, lower_gain_margin, rider_masses)
 from .equations import _equations_verified, _theta_relative
 from .experiments import _fast_smooth, _ridden, _saturates_always, _torque_lifts
 from .open_questions import (
@@ -120,10 +122,15 @@ def _checked(cid: str, comparison: Comparison, rider_extra_kg: Sequence[float] |
             return _rider_mass(comparison, rider_extra_kg, recovery)
         return CLAIMS[cid](comparison)
     except (ValueError, SimulationFailed) as exc:
-        probe = CLAIMS[cid]
-        return {"id": cid, "claim": getattr(probe, "claim", ""), "where": "", "quantity": "", "values": {},
-                "verdict": "not checkable", "robustness": [], "details": [],
-                "explanation": "its own runs cannot be made on these parameters: " + " ".join(str(exc).split())}
+        why = "its own runs cannot be made on these parameters: " + " ".join(str(exc).split())
+        if cid == "rider-mass-improves-stability":
+            return rider_mass_not_run(why)
+        try:  # the claim's quote, where and quantity: what it says of a comparison with no runs (no run made)
+            blank = dataclasses.replace(comparison, results=[], references={}, scenarios={})
+            meta = CLAIMS[cid](blank)
+        except Exception:  # noqa: BLE001 - only the wording is wanted
+            meta = {}
+        return _not_checkable(cid, meta.get("claim", cid), meta.get("where", "—"), meta.get("quantity", "—"), why)
 
 
 # --- presenting them ------------------------------------------------------------------------------------------
