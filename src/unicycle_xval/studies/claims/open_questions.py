@@ -4,6 +4,7 @@ friction.
 
 from __future__ import annotations
 
+import functools
 import math
 from typing import Any, Mapping, Sequence
 
@@ -188,9 +189,11 @@ DELAY_SWEEP_S = tuple(i * 0.0025 for i in range(25))
 COGGING_SWEEP = (0.0, 0.01, 0.02, 0.05, 0.1, 0.2)
 
 
+@functools.lru_cache(maxsize=256)
 def _clamped_overshoot(simulator: str, params: Params, phi0_deg: float | None = None) -> float | None:
     """The overshoot [deg] of the clamped loop of Fig. 14 (:mod:`..study`'s scenario, from -30 deg or from
-    ``phi0_deg``); None when the loop does not settle (it falls or keeps swinging)."""
+    ``phi0_deg``); None when the loop does not settle (it falls or keeps swinging). A function of its inputs
+    alone (each run on a plant built for it), so kept: the delay, IMU and cogging claims share their ideal run."""
     import dataclasses
 
     from ..study import SCENARIO, decays
