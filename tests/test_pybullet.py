@@ -481,3 +481,30 @@ def test_close_is_idempotent_and_releases_the_server():
     plant.close()
     assert not pb.isConnected(cid)
 
+
+
+@pytest.mark.parametrize("name", ["pybullet", "pybullet-cylinder"])
+def test_a_reset_starts_the_world_as_a_fresh_plant_does(name):
+    """A reset on the same rig restores the world as built (Bullet's saveState) instead of rebuilding it: after a
+    slipping run and a clamped one, the same plant's intervals from a mid-run state are the bits of a fresh
+    plant's (contact manifolds, warm starts and the clamp's collision filter all started afresh)."""
+    slipping = DEFAULT.replace(controller={"Kp": 800.0})  # the saturated motor spins the tyre on the ground
+    state, steps = np.array([0.3, 0.2, -4.0, 1.5]), 25
+
+    def intervals(plant):
+        plant.reset(state, clamped=False, actuation="motor")
+        out = []
+        for k in range(steps):
+            plant.advance(3.0 * (-1) ** k)
+            out.append(plant.observe().state)
+        return np.array(out)
+
+    with make_plant(name, slipping) as fresh:
+        expected = intervals(fresh)
+    with make_plant(name, slipping) as used:
+        for clamped in (False, True, False, False, True, True, False):  # rebuilt, restored, both rigs
+            used.reset(state, clamped=clamped, actuation="motor")
+            for _ in range(20):
+                used.advance(6.0)
+            for _ in range(2):  # a restore after the run, and right after the intervals
+                assert np.array_equal(intervals(used), expected), clamped

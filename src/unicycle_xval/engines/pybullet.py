@@ -253,6 +253,26 @@ class PybulletPlant(Plant):
         if clamped:
             pb.setCollisionFilterPair(self.body, self.ground, self.links["wheel"], -1, 0, physicsClientId=cid)
         self._world_clamped = clamped
+        # The world as built, before any step: a reset on the same rig restores it (_restore_built), which starts
+        # the engine exactly as a rebuild does (the same bits, tests/test_pybullet.py) at a fiftieth of its cost
+        # (0.06 ms against 2.9 ms; the per-step parity resets 200 times per pair).
+        self._built = pb.saveState(physicsClientId=cid)
+
+    def _restore_built(self) -> None:
+        """The world as :meth:`_world` built it. Bullet's restoreState puts back every body's state but keeps the
+        contact manifolds the last run left (their points and impulses would warm-start the next step: 2e-4 rad
+        apart from a fresh plant within 25 intervals); each link's pair with the ground is switched off (Bullet drops
+        the pair's manifold; a collision pass makes sure) and back on as the rig has it (the clamped rig's wheel
+        stays off)."""
+        pb, cid = pybullet, self.client
+        pb.restoreState(self._built, physicsClientId=cid)
+        links = (-1, *self.links.values())
+        for link in links:
+            pb.setCollisionFilterPair(self.body, self.ground, link, -1, 0, physicsClientId=cid)
+        pb.performCollisionDetection(physicsClientId=cid)
+        for link in links:
+            if not (self.clamped and link == self.links["wheel"]):
+                pb.setCollisionFilterPair(self.body, self.ground, link, -1, 1, physicsClientId=cid)
 
     def _load(self, cid: int, *, clamped: bool) -> int:
         """Load the URDF for the parameters in use (generated, or the user's ``urdf_file``) into server ``cid``;
@@ -284,9 +304,13 @@ class PybulletPlant(Plant):
 
     # --- the Plant contract --------------------------------------------------------------------------------
     def _reset(self, theta: float, phi: float, theta_dot: float, phi_dot: float) -> None:
-        """Rebuild the world (so every run starts from the same engine state) and place the plant at the state,
-        rolling: x = rw theta, the wheel touching the ground."""
-        self._world(clamped=self.clamped)
+        """Start the world afresh (so every run starts from the same engine state: rebuilt for the other rig,
+        restored to its state as built on the same one) and place the plant at the state, rolling: x = rw theta,
+        the wheel touching the ground."""
+        if self._world_clamped == self.clamped:
+            self._restore_built()
+        else:
+            self._world(clamped=self.clamped)
         joints = planar.to_joints(self.rw, theta, phi, theta_dot, phi_dot)
         names = ("pitch", "wheel_hinge") if self.clamped else ("pitch", "wheel_hinge", "slide_x", "slide_z")
         for name in names:
