@@ -169,3 +169,28 @@ def test_numbers_are_never_broken_across_lines():
                            document.Table(["a"], [["7.9e-05°"]], numeric=(0,))], title="t")
     assert '<span class="n">-0.09</span>' in html and '<span class="n">1.8e-08</span>' in html
     assert '<td class="num">' in html and "td.num,.n{white-space:nowrap}" in html
+
+
+def test_no_plots_leaves_the_figures_out_and_every_number_as_it_was(tmp_path, capsys):
+    """``--no-plots``: no PNG, the report says where each figure would be (the scenario's and the paper's), and
+    summary.json is the run's with plots but for the command line and the paper figures' list."""
+    from unicycle_xval.cli.compare import main
+
+    args = ["--simulator", "paper", "--simulator", "lagrange", "--scenario", "fig14-clamped-30deg", "--duration",
+            "0.5", "--no-video", "--jobs", "1", "--quiet"]
+    assert main([*args, "--out", str(tmp_path / "with")]) == 0  # paper flagged, as expected (known)
+    assert main([*args, "--no-plots", "--out", str(tmp_path / "without")]) == 0
+    capsys.readouterr()
+    drawn = sorted(p.relative_to(tmp_path / "with").as_posix() for p in (tmp_path / "with").rglob("*.png"))
+    assert "figures/fig14-clamped-30deg.png" in drawn and any(p.startswith("figures/paper/") for p in drawn)
+    assert not list((tmp_path / "without").rglob("*.png"))
+    text = (tmp_path / "without" / "report.md").read_text()
+    assert text.count(build.NOT_DRAWN) == 2 and "](figures/" not in text
+    with_, without = (json.loads((tmp_path / d / "summary.json").read_text()) for d in ("with", "without"))
+    assert without["provenance"]["command"] == with_["provenance"]["command"] + " --no-plots"
+    said = [f["number"] for f in without["paper_figures"]["not_drawn"] if "--no-plots" in f["why"]]
+    assert said == [f["number"] for f in with_["paper_figures"]["figures"]] == [14]
+    assert not without["paper_figures"]["figures"]
+    for summary in (with_, without):
+        del summary["provenance"], summary["paper_figures"]
+    assert with_ == without

@@ -81,6 +81,10 @@ def _parser(prog: str) -> argparse.ArgumentParser:
     p.add_argument("--no-video", action="store_true",
                    help="do not render the report's video (the Fig. 7 fall of the reference with the published "
                         "model ghosted, and any UNEXPECTED pair that differs visibly; about a second each)")
+    p.add_argument("--no-plots", action="store_true",
+                   help="do not draw the report's figures (each scenario's response and error, the paper's figures "
+                        "redrawn; about a second per scenario): the report says where they would be, every number "
+                        "is the same")
     p.add_argument("--quiet", action="store_true", help="no progress lines")
     return p
 
@@ -231,7 +235,8 @@ def _main(argv: Sequence[str] | None, prog: str) -> int:
             comparison.sections.append(study.run(names, params, jobs=args.jobs))
             comparison.timings["study_s"] = time.perf_counter() - t_study
         with _paper_sections(comparison, args, prog):
-            write_outputs(comparison, Path(args.out), force=args.force, provenance=_provenance(args, argv, prog))
+            write_outputs(comparison, Path(args.out), force=args.force, provenance=_provenance(args, argv, prog),
+                          plots=not args.no_plots)
     except OutputError as exc:
         print(f"{prog}: error: {exc}", file=sys.stderr)
         return 2
@@ -298,7 +303,7 @@ def _paper_sections(comparison: Comparison, args: argparse.Namespace, prog: str)
             figures_claims = list(done.values())
     comparison.timings["claims_s"] = time.perf_counter() - t0  # those computed here (the rider's may go on elsewhere)
     comparison.sections += [ClaimsSection(claims), VideoSection(comparison, enabled=not args.no_video, prog=prog),
-                            PaperFiguresSection(comparison, figures_claims)]
+                            PaperFiguresSection(comparison, figures_claims, enabled=not args.no_plots)]
     try:
         yield
     except BaseException:

@@ -198,13 +198,16 @@ def _diagnosis(r: PairResult, labels: dict[str, str]) -> str:
 
 
 def _scenario_section(comparison: Comparison, scenario: str, results: list[PairResult], folder: Path,
-                      labels: dict[str, str]) -> list[Block]:
+                      labels: dict[str, str], plots: bool = True) -> list[Block]:
     sc = comparison.scenarios[scenario]
     what = (f"{'closed loop (PD)' if sc.control else 'open loop'}, wheel {'clamped' if sc.clamped else 'free'}, "
             f"φ0 = {math.degrees(sc.phi0_rad):g}°, {sc.duration_s:g} s"
             + (f", {sc.actuation} actuation" if sc.control else ""))
     blocks: list[Block] = [Heading(sc.title), Text(what)]
-    blocks += [Figure(p, p.stem) for p in _plots(comparison, scenario, results, folder)]
+    if plots:
+        blocks += [Figure(p, p.stem) for p in _plots(comparison, scenario, results, folder)]
+    else:
+        blocks.append(Text(NOT_DRAWN))
     blocks.append(_scenario_table(results))
     own = [n for n in comparison.reference_notes if n.scenario == scenario]
     if own:
@@ -272,8 +275,14 @@ def params_digest(comparison: Comparison) -> str:
     return hashlib.sha256(text.encode()).hexdigest()
 
 
-def build(comparison: Comparison, folder: Path, provenance: Provenance | None = None) -> list[Block]:
-    """Every block of the report, drawing its figures into ``folder``."""
+#: What the report says where a figure would be, in a run given ``--no-plots``.
+NOT_DRAWN = "Not drawn: the run was given `--no-plots`."
+
+
+def build(comparison: Comparison, folder: Path, provenance: Provenance | None = None, *,
+          plots: bool = True) -> list[Block]:
+    """Every block of the report, drawing its figures into ``folder`` (``plots=False``: none, the report says so
+    where they would be)."""
     provenance = provenance or Provenance()
     by_scenario: dict[str, list[PairResult]] = {}
     for r in comparison.results:
@@ -288,7 +297,7 @@ def build(comparison: Comparison, folder: Path, provenance: Provenance | None = 
     # computed elsewhere (the claims, on another process) has the time the scenarios' figures take.
     scenarios: list[Block] = []
     for scenario, results in by_scenario.items():
-        scenarios += _scenario_section(comparison, scenario, results, folder, labels)
+        scenarios += _scenario_section(comparison, scenario, results, folder, labels, plots)
     for section in top:
         blocks += section.blocks(folder)
     blocks += _model_cards(comparison) + scenarios
@@ -298,10 +307,11 @@ def build(comparison: Comparison, folder: Path, provenance: Provenance | None = 
     return blocks
 
 
-def write_report(comparison: Comparison, root: Path, *, provenance: Provenance | None = None) -> None:
-    """Write ``report.md`` (+ ``figures/*.png``) and ``report.html`` into ``root``."""
+def write_report(comparison: Comparison, root: Path, *, provenance: Provenance | None = None,
+                 plots: bool = True) -> None:
+    """Write ``report.md`` (+ ``figures/*.png`` unless ``plots=False``) and ``report.html`` into ``root``."""
     folder = root / "figures"
     folder.mkdir(parents=True, exist_ok=True)
-    blocks = build(comparison, folder, provenance)
+    blocks = build(comparison, folder, provenance, plots=plots)
     atomic.write_text(root / "report.md", to_markdown(blocks, root))
     atomic.write_text(root / "report.html", to_html(blocks, title="unicycle-xval report"))

@@ -95,7 +95,8 @@ def summary(comparison: Comparison, provenance: Provenance | None = None) -> dic
     }
 
 
-def _write_tree(comparison: Comparison, root: Path, *, report: bool, provenance: Provenance | None = None) -> None:
+def _write_tree(comparison: Comparison, root: Path, *, report: bool, provenance: Provenance | None = None,
+                plots: bool = True) -> None:
     t0 = time.perf_counter()
     for r in comparison.results:
         if r.trajectory is not None:
@@ -106,7 +107,7 @@ def _write_tree(comparison: Comparison, root: Path, *, report: bool, provenance:
             ref.write_csv(path)
     t1 = time.perf_counter()
     if report:  # first: a section may say in summary.json what its report part wrote (a video, or why not)
-        write_report(comparison, root, provenance=provenance)
+        write_report(comparison, root, provenance=provenance, plots=plots)
     t2 = time.perf_counter()
     atomic.write_text(root / "summary.json",
                       json.dumps(summary(comparison, provenance), indent=2) + "\n")
@@ -195,13 +196,14 @@ def preflight(out: Path, *, force: bool = False) -> list[str]:
 
 
 def write_outputs(comparison: Comparison, out: Path, *, report: bool = True, force: bool = False,
-                  provenance: Provenance | None = None) -> None:
+                  provenance: Provenance | None = None, plots: bool = True) -> None:
     """Write everything for ``comparison`` to ``out``, replacing a previous report only once all is written.
 
     ``out`` may be new, empty, or a previous report: only the files the suite wrote there (its manifest) are
     replaced. A file it did not write is refused (OutputError naming the first one), so a mistyped ``--out``
     never deletes a user's files; with ``force`` such files are kept, carried over beside the new report.
     ``provenance``: the command line and input files, shown at the top of the report and kept in summary.json.
+    ``plots=False``: the report without its figures (``--no-plots``).
     """
     out = Path(out)
     guard(comparison)
@@ -215,7 +217,7 @@ def write_outputs(comparison: Comparison, out: Path, *, report: bool = True, for
     except OSError as exc:
         raise OutputError(f"--out {out}: cannot create the output folder ({exc.strerror or exc})") from None
     try:
-        _write_tree(comparison, tmp, report=report, provenance=provenance)
+        _write_tree(comparison, tmp, report=report, provenance=provenance, plots=plots)
         atomic.write_text(tmp / MANIFEST, "\n".join(_files(tmp)) + "\n")
         for name in foreign:  # --force: the user's own files stay, beside the new report
             target = tmp / name

@@ -287,19 +287,27 @@ class PaperFiguresSection:
     placement = "top"
     SUBFOLDER = "paper"
 
-    def __init__(self, comparison: Comparison, claims: Sequence[Mapping[str, Any]] | None = None, *, dpi: int = 100):
+    def __init__(self, comparison: Comparison, claims: Sequence[Mapping[str, Any]] | None = None, *, dpi: int = 100,
+                 enabled: bool = True):
         self.comparison = comparison
         self.claims = list(claims or [])
         self.dpi = dpi
+        self.enabled = enabled  # False (--no-plots): the section says the figures were not drawn
 
     def _drawable(self) -> list[PaperFigure]:
         return [f for f in PAPER_FIGURES.values() if f.scenario in self.comparison.references]
 
+    def _why_not(self, f: PaperFigure) -> str | None:
+        if f.scenario not in self.comparison.references:
+            return f"no {f.scenario} run"
+        return None if self.enabled else "the run was given --no-plots"
+
     def to_json(self) -> dict[str, Any]:
         return {"figures": [{"number": f.number, "scenario": f.scenario,
-                             "file": f"figures/{self.SUBFOLDER}/{f.file}"} for f in self._drawable()],
-                "not_drawn": [{"number": f.number, "scenario": f.scenario, "why": f"no {f.scenario} run"}
-                              for f in PAPER_FIGURES.values() if f.scenario not in self.comparison.references]}
+                             "file": f"figures/{self.SUBFOLDER}/{f.file}"}
+                            for f in PAPER_FIGURES.values() if self._why_not(f) is None],
+                "not_drawn": [{"number": f.number, "scenario": f.scenario, "why": why}
+                              for f in PAPER_FIGURES.values() if (why := self._why_not(f)) is not None]}
 
     def blocks(self, folder: Path) -> list[Any]:
         from ..report.document import Figure, Heading, Text
@@ -313,6 +321,8 @@ class PaperFiguresSection:
         if missing:
             blocks.append(Text("Not drawn (their scenario is not in this run): "
                                + ", ".join(f"Fig. {f.number} (`{f.scenario}`)" for f in missing) + "."))
+        if not self.enabled:
+            return blocks + [Text("Not drawn: the run was given `--no-plots`.")] if self._drawable() else blocks
         drawn = {p.name: p for p in draw(self.comparison, Path(folder) / self.SUBFOLDER, dpi=self.dpi)}
         for spec in self._drawable():
             blocks += [Heading(f"Fig. {spec.number}: {spec.scenario}", 3), Text(f"*{spec.caption}*"),
