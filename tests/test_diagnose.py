@@ -68,7 +68,7 @@ def test_a_lifting_wheel_is_lift_off_with_its_height_and_time(light_fig8):
 
 def test_the_reference_failing_its_scenario_is_said_at_the_top(tmp_path, capsys):
     out = tmp_path / "rep"
-    main(["--jobs", "1", "--no-video", "--params", str(EXAMPLES / "unholdable.toml"), "--simulator", "mujoco",
+    main(["--jobs", "1", "--no-video", "--no-plots", "--params", str(EXAMPLES / "unholdable.toml"), "--simulator", "mujoco",
           "--scenario", "fig8-closed-loop", "--scenario", "fig14-clamped-30deg", "--out", str(out), "--quiet"])
     summary = json.loads((out / "summary.json").read_text())
     kinds = {(n["scenario"], n["kind"]) for n in summary["reference_notes"]}

@@ -22,9 +22,9 @@ SPREAD = True
 
 MJCF = model_file("unicycle.xml").read_text()
 URDF = model_file("unicycle.urdf").read_text()
-#: a 2 s run (every edit below shows within it), in this process, without the video (what the report shows is
-#: tests/test_report.py's)
-SHORT = ["--duration", "2", "--no-video", "--jobs", "1"]
+#: a 1 s run (every edit below shows within it: at least 9.6 x its bar, PyBullet's pitch damping, measured
+#: 2026-12-20), in this process, without the video and the figures (what the report shows is tests/test_report.py's)
+SHORT = ["--duration", "1", "--no-video", "--no-plots", "--jobs", "1"]
 
 FRAME_INERTIAL_URDF = '<origin xyz="0 0 0.3" rpy="0 0 0"/>\n      <mass value="15.0"/>'
 LAMP_MJCF = ('<geom name="frame_rod"', '<body name="lamp" pos="0 0 0.6"><inertial pos="0 0 0" mass="1" '

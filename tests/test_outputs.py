@@ -61,7 +61,7 @@ def test_an_unwritable_output_folder_is_named(small_comparison, tmp_path):
 
 def test_a_killed_run_leaves_the_previous_report_intact(tmp_path):
     out = tmp_path / "rep"
-    args = [sys.executable, str(SCRIPT), "--simulator", "paper", "--out", str(out)]
+    args = [sys.executable, str(SCRIPT), "--simulator", "paper", "--no-video", "--out", str(out)]
     assert subprocess.run(args + ["--scenario", "small-angle-5deg", "--quiet"], capture_output=True).returncode == 0
     before = _snapshot(out)
     proc = subprocess.Popen(args, stderr=subprocess.PIPE, text=True)

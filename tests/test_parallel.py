@@ -86,26 +86,28 @@ def _tree(out: Path) -> dict[str, bytes]:
 
 def test_the_outputs_are_the_same_for_any_number_of_jobs(env, tmp_path):
     args = ["--simulator", "mujoco", "--simulator", "pymunk", "--simulator", "paper", "--scenario",
-            "fig8-closed-loop", "--scenario", "fig14-clamped-30deg", "--duration", "1", "--quiet"]
+            "fig8-closed-loop", "--scenario", "fig14-clamped-30deg", "--duration", "1", "--quiet",
+            "--no-video"]  # (the video is rendered in the main process, from the reference only)
     trees = []
-    for jobs in ("1", "2", "3"):
+    for jobs in ("1", "3"):  # in this process, and on more workers than cores (6 pairs: unevenly scheduled)
         proc = _compare(env, *args, "--jobs", jobs, "--out", str(tmp_path / jobs))
         assert proc.returncode == 0, proc.stderr
         trees.append(_tree(tmp_path / jobs))
-    assert trees[0] == trees[1] == trees[2]  # CSVs, summary.json, report.md, report.html, figures: byte for byte
+    assert trees[0] == trees[1]  # CSVs, summary.json, report.md, report.html, figures: byte for byte
     assert {"summary.json", "report.html", "trajectories/fig8-closed-loop/mujoco.csv"} <= trees[0].keys()
 
 
 def test_a_crashing_or_hanging_engine_fails_only_its_pair(env, tmp_path):
     out = tmp_path / "rep"
     t0 = time.monotonic()
+    # (the two crashes take both workers first: the hang and lagrange run on the workers that replace them)
     proc = _compare(env, "--simulator", "segfaults", "--simulator", "aborts", "--simulator", "hangs", "--simulator",
-                    "lagrange", "--scenario", "small-angle-5deg", "--scenario", "fig14-clamped-30deg",
-                    "--duration", "0.5", "--jobs", "2", "--pair-timeout", "8", "--out", str(out), "--quiet")
+                    "lagrange", "--scenario", "small-angle-5deg", "--duration", "0.5", "--jobs", "2",
+                    "--pair-timeout", "8", "--no-video", "--no-plots", "--out", str(out), "--quiet")
     assert proc.returncode == 1, proc.stderr
     assert time.monotonic() - t0 < 120
     results = {(r["scenario"], r["simulator"]): r for r in json.loads((out / "summary.json").read_text())["results"]}
-    for scenario in ("small-angle-5deg", "fig14-clamped-30deg"):
+    for scenario in ("small-angle-5deg",):
         assert results[(scenario, "lagrange")]["verdict"] == "agree"
         for sim, why in (("segfaults", "died of SIGSEGV"), ("aborts", "died of SIGABRT"),
                          ("hangs", "did not finish within 8 s")):

@@ -19,9 +19,9 @@ SCRIPT = ROOT / "scripts" / "compare.py"
 
 def _run(*args: str) -> subprocess.CompletedProcess:
     """The command line, in one process (``--jobs 1``: no worker to start for these small runs; a test's own
-    ``--jobs`` comes after it and wins)."""
-    return subprocess.run([sys.executable, str(SCRIPT), "--jobs", "1", *args], capture_output=True, text=True,
-                          timeout=600)
+    ``--jobs`` comes after it and wins), without the video and the figures (none of these looks at them)."""
+    return subprocess.run([sys.executable, str(SCRIPT), "--jobs", "1", "--no-video", "--no-plots", *args],
+                          capture_output=True, text=True, timeout=600)
 
 
 def test_a_parameter_file_from_a_windows_editor_is_read(tmp_path):

@@ -5,7 +5,8 @@ On three unicycles far from Table 1 (examples/light.toml, heavy.toml, high-com.t
 would lift, and the contact engines are then expected to differ), while a 5 % error in any mass, inertia or
 length of an engine is still flagged and named. The full study (every scenario, 5 s) is
 ``unicycle-xval compare --params examples/<name>.toml``; the test runs the four scenarios that span the behaviour
-(the fast open-loop fall, the saturated motor, the clamped rig, the small angle) for 2 s.
+(the fast open-loop fall, the saturated motor, the clamped rig, the small angle) for 1 s: on each of the three
+unicycles every pair's verdict and causes are those of a 2 s run (measured 2026-12-20), at half its cost.
 """
 
 from __future__ import annotations
@@ -28,7 +29,7 @@ SPREAD = True
 SCENARIO_NAMES = ("fig7-open-loop", "fig8-closed-loop-motor", "fig14-clamped-30deg", "small-angle-5deg")
 
 
-def _scenarios(duration: float = 2.0):
+def _scenarios(duration: float = 1.0):
     return [dataclasses.replace(SCENARIOS[n], duration_s=duration) for n in SCENARIO_NAMES]
 
 
@@ -67,7 +68,7 @@ def test_a_five_percent_error_is_flagged_and_named_on_another_unicycle(unicycle,
     params = _params(unicycle)
     for key, scenario in MUTATIONS.items():
         wrong = params.replace(plant={key: 1.05 * getattr(params.plant, key)})
-        (r,) = compare([dataclasses.replace(SCENARIOS[scenario], duration_s=2.0)], [simulator], params=params,
+        (r,) = compare([dataclasses.replace(SCENARIOS[scenario], duration_s=1.0)], [simulator], params=params,
                        simulator_params={simulator: wrong}).results
         assert r.verdict == "flagged" and "model" in r.causes, (key, r.metrics["max_abs_phi_err_deg"], r.bars)
         assert TERMS[key] & {t.term for t in r.terms}, (key, [t.term for t in r.terms])

@@ -24,7 +24,7 @@ def test_a_default_run_leaves_an_engine_that_is_not_installed_out(tmp_path):
     env = _without_pydrake(tmp_path)
     out = tmp_path / "rep"
     proc = subprocess.run([sys.executable, "scripts/compare.py", "--scenario", "fig14-clamped-30deg", "--duration",
-                           "0.1", "--out", str(out), "--quiet"], capture_output=True, text=True, env=env, cwd=ROOT,
+                           "0.1", "--no-video", "--no-plots", "--out", str(out), "--quiet"], capture_output=True, text=True, env=env, cwd=ROOT,
                           timeout=600)
     assert proc.returncode == 0, proc.stderr
     assert "note: simulator 'drake' is not available" in proc.stderr and "pip install drake" in proc.stderr
