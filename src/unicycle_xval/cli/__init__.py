@@ -4,7 +4,7 @@
 ``sweep`` :mod:`~unicycle_xval.cli.sweep`, ``convergence`` :mod:`~unicycle_xval.cli.convergence`, ``model-card``
 :mod:`~unicycle_xval.cli.model_card`, ``linearise`` :mod:`~unicycle_xval.cli.linearise`, ``paper-figures``
 :mod:`~unicycle_xval.cli.paperfigs`, ``fuzz``
-:mod:`~unicycle_xval.cli.fuzz`.
+:mod:`~unicycle_xval.cli.fuzz`, ``work-precision`` :mod:`~unicycle_xval.cli.workprecision`.
 """
 
 from __future__ import annotations
@@ -18,6 +18,7 @@ COMMANDS: dict[str, tuple[str, str]] = {
     "compare": (".compare", "run scenarios x simulators against a reference and write the report"),
     "sweep": (".sweep", "sweep the initial pitch, gains and plant parameters"),
     "convergence": (".convergence", "refine each engine's step and measure its order of convergence"),
+    "work-precision": (".workprecision", "each engine's error against its cost over its own resolution"),
     "model-card": (".model_card", "what a model file holds, read back from the engine (no simulation)"),
     "ablation": (".ablation", "what each engine's hidden defaults cost, each restored alone on every scenario"),
     "linearise": (".linearise", "linearise every simulator at the equilibria: poles, margins, stability regions"),
