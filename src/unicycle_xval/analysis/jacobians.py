@@ -128,16 +128,23 @@ def finite_difference(plant: Plant, case: str | Case, phi0: float, delta: float,
     case = CASES[case] if isinstance(case, str) else case
     x0 = np.zeros(case.n)
     x0[case.phi_index] = phi0
+    return finite_difference_at(plant, case, x0, 0.0, delta, params, torque_delta=torque_delta, intervals=intervals)
+
+
+def finite_difference_at(plant: Plant, case: Case, x0: np.ndarray, tau0: float, delta: float, params: Params, *,
+                         torque_delta: float = TORQUE_DELTA, intervals: int = 1) -> tuple[np.ndarray, np.ndarray]:
+    """(A, B) of ``plant``'s map at any state ``x0`` (the case's coordinates) and torque ``tau0`` [N m], by the
+    central differences of :func:`finite_difference`."""
     steps = delta * _scales(case, params)
     A = np.zeros((case.n, case.n))
     for j, e in enumerate(steps):
         dx = np.zeros(case.n)
         dx[j] = e
-        A[:, j] = (one_interval(plant, case, x0 + dx, 0.0, intervals=intervals)
-                   - one_interval(plant, case, x0 - dx, 0.0, intervals=intervals)) / (2 * e)
+        A[:, j] = (one_interval(plant, case, x0 + dx, tau0, intervals=intervals)
+                   - one_interval(plant, case, x0 - dx, tau0, intervals=intervals)) / (2 * e)
     et = torque_delta * torque_scale(params)
-    B = (one_interval(plant, case, x0, et, intervals=intervals)
-         - one_interval(plant, case, x0, -et, intervals=intervals)) / (2 * et)
+    B = (one_interval(plant, case, x0, tau0 + et, intervals=intervals)
+         - one_interval(plant, case, x0, tau0 - et, intervals=intervals)) / (2 * et)
     return A, B
 
 

@@ -31,7 +31,7 @@ from .regions import stability
 def linearise(simulators: Iterable[str], params: Params, *, executor: Executor | None = None,
               kp_axis: tuple[float, float, int] | None = None, td_axis: tuple[float, float, int] | None = None,
               mf_values: Sequence[float] | None = None, recovery: bool = True, recovery_duration_s: float = 5.0,
-              progress: Callable[[str], None] | None = None) -> dict[str, Any]:
+              progress: Callable[[str], None] | None = None, along_states: int = 0) -> dict[str, Any]:
     """Linearise every simulator in ``simulators`` (each case, both equilibria), close the PD loop around each,
     and study stability: the dict written to ``linearisation.json``.
 
@@ -41,6 +41,8 @@ def linearise(simulators: Iterable[str], params: Params, *, executor: Executor |
     holds what the verdicts are made of (each row's error and bar, the perturbation, the order and ratio of the
     refinement, the expected verdict), MuJoCo's ``mjd_transitionFD`` cross-check, the paper-vs-lagrange sin^2 check,
     the lagrange poles with s, w_n and zeta, and the run times. Simulators run on ``executor`` (serial when None).
+    ``along_states`` > 0: also ``"along"``, each simulator's Jacobians at that many states along every ideal-plant
+    scenario's reference trajectory against the reference's exact derivative (:mod:`unicycle_xval.analysis.along`).
     """
     say = progress or (lambda _m: None)
     simulators = list(dict.fromkeys(simulators))
@@ -82,9 +84,17 @@ def linearise(simulators: Iterable[str], params: Params, *, executor: Executor |
                      mf_values=mf_values, recovery=recovery, recovery_duration_s=recovery_duration_s,
                      progress=progress)
     checks["seconds"]["stability"] = time.perf_counter() - t0
+    out = {"h_s": params.controller.dt, "params": params.as_dict(), "results": results, "stability": stab,
+           "checks": checks}
+    if along_states > 0:
+        from .along import along
+
+        t0 = time.perf_counter()
+        out["along"] = along(simulators, params, count=along_states)
+        checks["seconds"]["along"] = time.perf_counter() - t0
+        say(f"along the trajectories: {len(out['along'])} pairs in {checks['seconds']['along']:.1f} s")
     checks["seconds"]["total"] = time.perf_counter() - t_start
-    return {"h_s": params.controller.dt, "params": params.as_dict(), "results": results, "stability": stab,
-            "checks": checks}
+    return out
 
 
 def unexpected(result: Mapping[str, Any]) -> list[str]:
@@ -95,4 +105,8 @@ def unexpected(result: Mapping[str, Any]) -> list[str]:
             expected = result["checks"]["simulators"][sim][key]["expected"]
             if entry["verdict"] != expected:
                 out.append(f"{sim} {key}: {entry['verdict']} (expected {expected})")
+    for entry in result.get("along", []):
+        if entry["verdict"] != entry.get("expected", "agree"):
+            out.append(f"{entry['simulator']} along {entry['scenario']}: {entry['verdict']} "
+                       f"(expected {entry.get('expected', 'agree')})")
     return out

@@ -48,6 +48,10 @@ def _parser(prog: str) -> argparse.ArgumentParser:
                         f"{','.join(f'{m:g}' for m in regions.MF_VALUES)} of Table 1's 15 kg)")
     p.add_argument("--no-recovery", action="store_true",
                    help="leave out the saturated loop's recovery angle (the slow part of the mf study)")
+    p.add_argument("--along-states", type=int, default=12, metavar="N",
+                   help="also differentiate every simulator at N states along each ideal-plant scenario's reference "
+                        "trajectory, against the reference's exact derivative (complex step through its RK4 map); "
+                        "0: only the equilibria (default 12)")
     p.add_argument("--quiet", action="store_true", help="no progress lines")
     return p
 
@@ -89,6 +93,8 @@ def _main(argv: Sequence[str] | None, prog: str) -> int:
         masses = _masses(args.mf)
         if args.grid < 2:
             raise BadInput(f"--grid: must be a whole number >= 2, got {args.grid}")
+        if args.along_states < 0:
+            raise BadInput(f"--along-states: must be a whole number >= 0, got {args.along_states}")
         if args.workers < 1:
             raise BadInput(f"--workers: must be >= 1, got {args.workers}")
         from ..analysis.regions import scaled_mf_values
@@ -124,7 +130,7 @@ def _main(argv: Sequence[str] | None, prog: str) -> int:
             result = linearise.linearise(sims, params, executor=executor,
                                    kp_axis=regions.scaled_kp_axis(params, args.grid),
                                    td_axis=regions.scaled_td_axis(params, args.grid), mf_values=masses,
-                                   recovery=not args.no_recovery, progress=progress)
+                                   recovery=not args.no_recovery, progress=progress, along_states=args.along_states)
         paths = linearisation.write_outputs(result, out)
     except OSError as exc:
         print(f"{prog}: error: cannot write {args.out}: {exc}", file=sys.stderr)
@@ -141,6 +147,11 @@ def _main(argv: Sequence[str] | None, prog: str) -> int:
                     f"A {entry['A_rel_err']:.2g}, B {entry['B_rel_err']:.2g}, worst/bar "
                     f"{check['worst_err_over_bar']:.2g}")
             print(f"{sim:18s} {key:20s} {entry['verdict']:8s} {figs}{mark}")
+    for entry in result.get("along", []):
+        mark = "" if entry.get("as_expected") else f"   <-- UNEXPECTED (expected {entry.get('expected', 'agree')})"
+        figs = entry.get("reason", "") if entry["verdict"] == "failed" else \
+            f"worst/bar {entry['worst_err_over_bar']:.2g} along {entry['scenario']}"
+        print(f"{entry['simulator']:18s} {'along':20s} {entry['verdict']:8s} {figs}{mark}")
     if not args.quiet:
         print(f"wrote {', '.join(str(p) for p in paths)}", file=sys.stderr)
     return 1 if bad else 0

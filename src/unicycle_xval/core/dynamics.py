@@ -125,10 +125,12 @@ class AnalyticModel:
         return self.plant.If + self._b
 
     def _acc(
-        self, phi: float, td: float, pd: float, tau: float, motor: bool, clamped: bool
+        self, phi: float, td: float, pd: float, tau: float, motor: bool, clamped: bool, sin=math.sin, cos=math.cos
     ) -> tuple[float, float]:
-        """Scalar core of :meth:`accelerations` (the integrators call this in their inner loop)."""
-        s, c = math.sin(phi), math.cos(phi)
+        """Scalar core of :meth:`accelerations` (the integrators call this in their inner loop). ``sin``, ``cos``:
+        ``cmath``'s make it complex-safe (the exact derivatives of :mod:`unicycle_xval.analysis.along` take a
+        complex step through it)."""
+        s, c = sin(phi), cos(phi)
         p = self.plant
         m22 = self._m22(c)
         pd2 = pd * pd

@@ -52,6 +52,25 @@ def auto_substeps(params: Params, kind: ModelKind, smoothing: float | None = Non
     return n
 
 
+def rk4_interval(acc, y, tau, h: float, n: int, motor: bool, clamped: bool):
+    """``n`` classic RK4 steps of ``h`` [s] of the state ``y = (theta, phi, theta_dot, phi_dot)`` with the torque
+    ``tau`` held: the analytic plants' one-interval map. ``acc(phi, theta_dot, phi_dot, tau, motor, clamped)`` is
+    :meth:`AnalyticModel._acc` (or a complex-safe version of it: the map is then differentiated exactly by a
+    complex step)."""
+    th, ph, thd, phd = y
+    for _ in range(n):
+        a1, b1 = acc(ph, thd, phd, tau, motor, clamped)
+        a2, b2 = acc(ph + 0.5 * h * phd, thd + 0.5 * h * a1, phd + 0.5 * h * b1, tau, motor, clamped)
+        a3, b3 = acc(ph + 0.5 * h * (phd + 0.5 * h * b1), thd + 0.5 * h * a2, phd + 0.5 * h * b2,
+                     tau, motor, clamped)
+        a4, b4 = acc(ph + h * (phd + 0.5 * h * b2), thd + h * a3, phd + h * b3, tau, motor, clamped)
+        th += h / 6.0 * (thd + 2 * (thd + 0.5 * h * a1) + 2 * (thd + 0.5 * h * a2) + (thd + h * a3))
+        ph += h / 6.0 * (phd + 2 * (phd + 0.5 * h * b1) + 2 * (phd + 0.5 * h * b2) + (phd + h * b3))
+        thd += h / 6.0 * (a1 + 2 * a2 + 2 * a3 + a4)
+        phd += h / 6.0 * (b1 + 2 * b2 + 2 * b3 + b4)
+    return (th, ph, thd, phd)
+
+
 class AnalyticPlant(Plant):
     """Integrates one :class:`AnalyticModel` with classic RK4 on fixed sub-steps of each control interval.
 
@@ -98,19 +117,7 @@ class AnalyticPlant(Plant):
         if self.hub is not None:
             self._y = self.hub.advance(self._y, tau, self._h, self.substeps)
             return
-        acc, motor, clamped, h = self.model._acc, self._motor, self.clamped, self._h
-        th, ph, thd, phd = self._y
-        for _ in range(self.substeps):
-            a1, b1 = acc(ph, thd, phd, tau, motor, clamped)
-            a2, b2 = acc(ph + 0.5 * h * phd, thd + 0.5 * h * a1, phd + 0.5 * h * b1, tau, motor, clamped)
-            a3, b3 = acc(ph + 0.5 * h * (phd + 0.5 * h * b1), thd + 0.5 * h * a2, phd + 0.5 * h * b2,
-                         tau, motor, clamped)
-            a4, b4 = acc(ph + h * (phd + 0.5 * h * b2), thd + h * a3, phd + h * b3, tau, motor, clamped)
-            th += h / 6.0 * (thd + 2 * (thd + 0.5 * h * a1) + 2 * (thd + 0.5 * h * a2) + (thd + h * a3))
-            ph += h / 6.0 * (phd + 2 * (phd + 0.5 * h * b1) + 2 * (phd + 0.5 * h * b2) + (phd + h * b3))
-            thd += h / 6.0 * (a1 + 2 * a2 + 2 * a3 + a4)
-            phd += h / 6.0 * (b1 + 2 * b2 + 2 * b3 + b4)
-        self._y = (th, ph, thd, phd)
+        self._y = rk4_interval(self.model._acc, self._y, tau, self._h, self.substeps, self._motor, self.clamped)
 
     def _observe(self) -> Observation:
         state = np.array(self._y)

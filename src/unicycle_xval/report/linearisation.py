@@ -285,4 +285,40 @@ def markdown(result: Mapping[str, Any]) -> str:
             lines.append("| " + " | ".join(row) + " |")
     lines += ["", result["stability"]["finding"], "", "![closed-loop poles](poles.png)", "",
               "![stability regions and the mf study](stability.png)", ""]
+    lines += _along(result.get("along", []))
     return "\n".join(lines)
+
+
+def _along(entries: Sequence[Mapping[str, Any]]) -> list[str]:
+    """The along-trajectory section: each simulator's worst row over its bar on each ideal-plant scenario."""
+    if not entries:
+        return []
+    scenarios = list(dict.fromkeys(e["scenario"] for e in entries))
+    sims = list(dict.fromkeys(e["simulator"] for e in entries))
+    cell = {(e["simulator"], e["scenario"]): e for e in entries}
+    states = next((len(e["points"]) for e in entries if "points" in e), 0)
+    lines = ["### Along the trajectories", "",
+             f"Each simulator's one-interval map differentiated at {states} states spread over each ideal-plant "
+             "scenario's reference trajectory (with the torque held there), against the exact derivative of "
+             "`lagrange`'s own RK4 map (a complex step through it), row by row as at the equilibria, each row within "
+             f"{FACTOR:g} x (step refinement + the finite difference's own error + what a reset adds at that "
+             "state). A cell is the worst row's error over its bar; above 1 is flagged.", "",
+             "| simulator | " + " | ".join(f"`{s}`" for s in scenarios) + " |",
+             "|---|" + "---|" * len(scenarios)]
+    for sim in sims:
+        row = []
+        for sc in scenarios:
+            e = cell.get((sim, sc))
+            if e is None:
+                row.append("")
+            elif e["verdict"] == "failed":
+                row.append(f"failed: {e.get('reason', '')}")
+            else:
+                mark = "" if e.get("as_expected", True) else " **(unexpected)**"
+                known = " (known)" if e["verdict"] == "flagged" and e.get("expected") == "flagged" else ""
+                row.append(f"{e['worst_err_over_bar']:.2g} {e['verdict']}{known}{mark}")
+        lines.append(f"| `{sim}` | " + " | ".join(row) + " |")
+    why = {e["expected_why"] for e in entries if e.get("expected") == "flagged"}
+    if why:
+        lines += ["", "Expected flagged: " + "; ".join(sorted(why)) + "."]
+    return lines + [""]
