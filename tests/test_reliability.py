@@ -29,15 +29,24 @@ def _run(name: str) -> Trajectory:
         return simulate(plant, SHORT, DEFAULT)
 
 
+@pytest.fixture(scope="module")
+def other_process(tmp_path_factory):
+    """Every simulator's run in one other process (one interpreter start and one import of every engine, not
+    one per simulator): simulator -> the npz it wrote."""
+    folder = tmp_path_factory.mktemp("other-process")
+    names = list(SIMULATORS)
+    code = ("import sys; sys.path.insert(0, %r); import test_reliability as t\n"
+            "for name in %r: t._run(name).write_npz(%r + '/' + name + '.npz')"
+            % (str(__import__("pathlib").Path(__file__).parent), names, str(folder)))
+    subprocess.run([sys.executable, "-c", code], check=True, timeout=600)
+    return {name: folder / f"{name}.npz" for name in names}
+
+
 @pytest.mark.parametrize("simulator", list(SIMULATORS))
-def test_runs_are_bit_identical_in_one_process_and_across_processes(simulator, tmp_path):
+def test_runs_are_bit_identical_in_one_process_and_across_processes(simulator, other_process):
     first, second = _run(simulator), _run(simulator)
     assert first.equals(second)
-    path = tmp_path / "run.npz"
-    code = ("import sys; sys.path.insert(0, %r); import test_reliability as t; t._run(%r).write_npz(%r)"
-            % (str(__import__("pathlib").Path(__file__).parent), simulator, str(path)))
-    subprocess.run([sys.executable, "-c", code], check=True, timeout=300)
-    assert Trajectory.read_npz(path).equals(first)
+    assert Trajectory.read_npz(other_process[simulator]).equals(first)
 
 
 #: what runs before the pair in test_a_pair_computes_the_same_bits_whatever_ran_before_it: the clamped closed loop and

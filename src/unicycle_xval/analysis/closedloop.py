@@ -192,28 +192,46 @@ def margins(A: np.ndarray, B: np.ndarray, ctrl: ControllerParams, case: str | Ca
     """Gain margins (up and down), phase margin [deg] and delay margin [s] of the loop broken at the motor torque,
     with the gain-crossover frequencies [rad/s]; all None when the closed loop is unstable."""
     case = CASES[case] if isinstance(case, str) else case
-    none = {"gain_margin": None, "gain_margin_low": None, "phase_margin_deg": None, "delay_margin_s": None,
-            "crossover_rad_s": []}
+    return loop_margins(lambda k: spectral_radius(A, B, ctrl, case, gain=k) < 1.0,
+                        lambda w: loop_gain(A, B, ctrl, case, w), ctrl.dt)
+
+
+def state_feedback_margins(A: np.ndarray, B: np.ndarray, K: np.ndarray, h: float) -> dict[str, Any]:
+    """:func:`margins` of the state feedback ``tau = -K x`` on the map (A, B) (an LQR), the loop broken at the
+    torque: ``L(z) = K (zI - A)^-1 B``."""
+    B, K = np.asarray(B, dtype=float).reshape(-1, 1), np.asarray(K, dtype=float).reshape(1, -1)
+    eye = np.eye(A.shape[0])
 
     def stable(k: float) -> bool:
-        return spectral_radius(A, B, ctrl, case, gain=k) < 1.0
+        return float(np.max(np.abs(np.linalg.eigvals(A - k * B @ K)))) < 1.0
 
+    def loop(w: np.ndarray) -> np.ndarray:
+        return np.array([(K @ np.linalg.solve(zi * eye - A, B))[0, 0] for zi in np.exp(1j * np.asarray(w) * h)])
+
+    return loop_margins(stable, loop, h)
+
+
+def loop_margins(stable: Callable[[float], bool], loop: Callable[[np.ndarray], np.ndarray], h: float
+                 ) -> dict[str, Any]:
+    """The margins of a sampled loop (period ``h`` [s]) from ``stable(k)`` (is the closed loop with the loop gain
+    scaled by k stable?) and ``loop(w)``, its gain at the angular frequencies ``w`` [rad/s]."""
+    none = {"gain_margin": None, "gain_margin_low": None, "phase_margin_deg": None, "delay_margin_s": None,
+            "crossover_rad_s": []}
     if not stable(1.0):
         return none
     gm_up, gm_low = _gain_limit(stable, True), _gain_limit(stable, False)
-    h = ctrl.dt
     w = np.geomspace(1e-3, math.pi / h, 6000)
-    mag = np.log(np.abs(loop_gain(A, B, ctrl, case, w)))
+    mag = np.log(np.abs(loop(w)))
     from scipy.optimize import brentq
 
     def log_gain(log_w: float) -> float:
-        return float(np.log(np.abs(loop_gain(A, B, ctrl, case, np.array([math.exp(log_w)]))[0])))
+        return float(np.log(np.abs(loop(np.array([math.exp(log_w)]))[0])))
 
     crossings = [math.exp(brentq(log_gain, math.log(w[i]), math.log(w[i + 1]), xtol=1e-14))
                  for i in np.nonzero(np.sign(mag[:-1]) != np.sign(mag[1:]))[0]]
     pm = dm = None
     for wc in crossings:
-        lag = (float(np.angle(loop_gain(A, B, ctrl, case, np.array([wc]))[0])) + math.pi) % (2 * math.pi)
+        lag = (float(np.angle(loop(np.array([wc]))[0])) + math.pi) % (2 * math.pi)
         change = min(lag, 2 * math.pi - lag)  # the smallest lag or lead that puts L on -1
         pm = change if pm is None else min(pm, change)
         dm = lag / wc if dm is None else min(dm, lag / wc)
@@ -240,9 +258,15 @@ def recovery_run(params: Params, case: str | Case, phi0: float, *, duration_s: f
             phi = simulate(plant, scenario, params).phi
         except (SimulationFailed, ValueError):
             return False, None
+    return recovered(phi, phi0), phi
+
+
+def recovered(phi: np.ndarray, phi0: float) -> bool:
+    """The one recovery criterion on a run's pitch record [rad] from ``phi0``: never past 90 deg and, over the last
+    10 %, within 1 deg and within 10 % of |phi0| (:func:`recovery_run`)."""
     tail = phi[int(0.9 * len(phi)):]
     band = min(STABLE_BAND_RAD, 0.1 * abs(phi0))
-    return bool(np.max(np.abs(phi)) < FALLEN_RAD and np.max(np.abs(tail)) < band), phi
+    return bool(np.max(np.abs(phi)) < FALLEN_RAD and np.max(np.abs(tail)) < band)
 
 
 def recovers(params: Params, case: str | Case, phi0: float, *, duration_s: float = RECOVERY_RUN_S) -> bool:

@@ -31,7 +31,8 @@ from .regions import stability
 def linearise(simulators: Iterable[str], params: Params, *, executor: Executor | None = None,
               kp_axis: tuple[float, float, int] | None = None, td_axis: tuple[float, float, int] | None = None,
               mf_values: Sequence[float] | None = None, recovery: bool = True, recovery_duration_s: float = 5.0,
-              progress: Callable[[str], None] | None = None, along_states: int = 0) -> dict[str, Any]:
+              progress: Callable[[str], None] | None = None, along_states: int = 0,
+              portable: bool = False) -> dict[str, Any]:
     """Linearise every simulator in ``simulators`` (each case, both equilibria), close the PD loop around each,
     and study stability: the dict written to ``linearisation.json``.
 
@@ -43,6 +44,8 @@ def linearise(simulators: Iterable[str], params: Params, *, executor: Executor |
     the lagrange poles with s, w_n and zeta, and the run times. Simulators run on ``executor`` (serial when None).
     ``along_states`` > 0: also ``"along"``, each simulator's Jacobians at that many states along every ideal-plant
     scenario's reference trajectory against the reference's exact derivative (:mod:`unicycle_xval.analysis.along`).
+    ``portable``: also ``"portability"``, the LQR designed from each simulator's free-wheel motor-actuation map run
+    on every other (:mod:`unicycle_xval.analysis.portability`).
     """
     say = progress or (lambda _m: None)
     simulators = list(dict.fromkeys(simulators))
@@ -93,6 +96,17 @@ def linearise(simulators: Iterable[str], params: Params, *, executor: Executor |
         out["along"] = along(simulators, params, count=along_states)
         checks["seconds"]["along"] = time.perf_counter() - t0
         say(f"along the trajectories: {len(out['along'])} pairs in {checks['seconds']['along']:.1f} s")
+    if portable:
+        from .portability import portability
+
+        t0 = time.perf_counter()
+        maps = {s: (np.array(results[s]["free-motor"]["A"]), np.array(results[s]["free-motor"]["B"])[:, 0])
+                for s in simulators if results[s].get("free-motor", {}).get("verdict") not in (None, "failed")}
+        degraded = {s: checks["simulators"][s]["free-motor"]["expected_why"] for s in maps
+                    if checks["simulators"][s]["free-motor"]["expected"] == "flagged"}
+        out["portability"] = portability(maps, params, degraded=degraded)
+        checks["seconds"]["portability"] = time.perf_counter() - t0
+        say(f"portability: {len(maps)} designs x {len(maps)} engines in {checks['seconds']['portability']:.1f} s")
     checks["seconds"]["total"] = time.perf_counter() - t_start
     return out
 
@@ -105,6 +119,9 @@ def unexpected(result: Mapping[str, Any]) -> list[str]:
             expected = result["checks"]["simulators"][sim][key]["expected"]
             if entry["verdict"] != expected:
                 out.append(f"{sim} {key}: {entry['verdict']} (expected {expected})")
+    for cell in result.get("portability", {}).get("cells", []):
+        if not cell["as_expected"]:
+            out.append(f"LQR designed on {cell['design']} run on {cell['on']}: {cell['why']}")
     for entry in result.get("along", []):
         if entry["verdict"] != entry.get("expected", "agree"):
             out.append(f"{entry['simulator']} along {entry['scenario']}: {entry['verdict']} "

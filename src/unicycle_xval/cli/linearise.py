@@ -52,6 +52,9 @@ def _parser(prog: str) -> argparse.ArgumentParser:
                    help="also differentiate every simulator at N states along each ideal-plant scenario's reference "
                         "trajectory, against the reference's exact derivative (complex step through its RK4 map); "
                         "0: only the equilibria (default 12)")
+    p.add_argument("--no-portability", action="store_true",
+                   help="skip the portability matrix (the LQR designed from each simulator's linearisation, run on "
+                        "every simulator: its margins there and the nonlinear fig8-closed-loop-motor run)")
     p.add_argument("--quiet", action="store_true", help="no progress lines")
     return p
 
@@ -130,7 +133,8 @@ def _main(argv: Sequence[str] | None, prog: str) -> int:
             result = linearise.linearise(sims, params, executor=executor,
                                    kp_axis=regions.scaled_kp_axis(params, args.grid),
                                    td_axis=regions.scaled_td_axis(params, args.grid), mf_values=masses,
-                                   recovery=not args.no_recovery, progress=progress, along_states=args.along_states)
+                                   recovery=not args.no_recovery, progress=progress, along_states=args.along_states,
+                                   portable=not args.no_portability)
         paths = linearisation.write_outputs(result, out)
     except OSError as exc:
         print(f"{prog}: error: cannot write {args.out}: {exc}", file=sys.stderr)
@@ -147,6 +151,14 @@ def _main(argv: Sequence[str] | None, prog: str) -> int:
                     f"A {entry['A_rel_err']:.2g}, B {entry['B_rel_err']:.2g}, worst/bar "
                     f"{check['worst_err_over_bar']:.2g}")
             print(f"{sim:18s} {key:20s} {entry['verdict']:8s} {figs}{mark}")
+    for cell in result.get("portability", {}).get("cells", []):
+        if not cell["as_expected"]:
+            print(f"LQR from {cell['design']:15s} on {cell['on']:15s} {cell['verdict']:6s} {cell['why']}"
+                  "   <-- UNEXPECTED (expected holds)")
+    cells = result.get("portability", {}).get("cells", [])
+    if cells:
+        print(f"portability: {sum(c['verdict'] == 'holds' for c in cells)} of {len(cells)} cells hold, "
+              f"{sum(not c['as_expected'] for c in cells)} unexpected")
     for entry in result.get("along", []):
         mark = "" if entry.get("as_expected") else f"   <-- UNEXPECTED (expected {entry.get('expected', 'agree')})"
         figs = entry.get("reason", "") if entry["verdict"] == "failed" else \

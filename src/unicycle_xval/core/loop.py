@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 import math
-from typing import Callable
+from typing import Any, Callable
 
 import numpy as np
 
@@ -41,19 +41,23 @@ def _failure(plant: Plant, scenario: Scenario, t: float, state: np.ndarray, x: f
 
 
 def simulate(plant: Plant, scenario: Scenario, params: Params,
-             progress: Callable[[float, float], None] | None = None) -> Trajectory:
+             progress: Callable[[float, float], None] | None = None, *, controller: Any = None) -> Trajectory:
     """Run ``scenario`` on ``plant`` under its controller (:mod:`unicycle_xval.core.controller`: by default the discrete
     PD loop of ``params.controller``), or u = 0 open loop.
 
     Each sample: sense the exact state at t_k, compute u_k and tau_k from the pitch the IMU gives
     (:mod:`unicycle_xval.core.sensor`; by default the exact pitch at t_k), hold tau_k over [t_k, t_{k+1}).
     Raises :class:`SimulationFailed` as soon as the state is non-finite or leaves :data:`SANE_LIMITS`.
-    ``progress(t, duration)`` [s], if given, is called at every tenth of the run.
+    ``progress(t, duration)`` [s], if given, is called at every tenth of the run. ``controller``: an instance to
+    run instead of the scenario's (a closed-loop scenario's; e.g. an LQR designed from one engine's Jacobians).
     """
     ctrl_params = params.controller
     n = scenario.samples(ctrl_params.rate_hz)
     h = ctrl_params.dt
-    controller = make_controller(scenario.controller, params) if scenario.control else None
+    if not scenario.control:
+        controller = None
+    elif controller is None:
+        controller = make_controller(scenario.controller, params)
     full_state = bool(getattr(controller, "needs_state", False))
     sensor = Sensor(params, scenario.phi0_rad) if controller is not None and not params.sensor.ideal else None
 

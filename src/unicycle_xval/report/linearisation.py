@@ -41,6 +41,9 @@ def write_outputs(result: Mapping[str, Any], out: str | Path) -> list[Path]:
     atomic.write_text(paths[0], json.dumps(_json_safe(result), separators=(",", ":"), allow_nan=False) + "\n")
     plot_poles(result, paths[1])
     plot_stability(result, paths[2])
+    if result.get("portability"):
+        paths.append(out / "portability.png")
+        plot_portability(result["portability"], paths[-1])
     atomic.write_text(paths[3], markdown(result))
     return paths
 
@@ -286,7 +289,83 @@ def markdown(result: Mapping[str, Any]) -> str:
     lines += ["", result["stability"]["finding"], "", "![closed-loop poles](poles.png)", "",
               "![stability regions and the mf study](stability.png)", ""]
     lines += _along(result.get("along", []))
+    lines += _portability(result.get("portability"))
     return "\n".join(lines)
+
+
+def _worst_ratio(cell: Mapping[str, Any], own: Mapping[str, Any]) -> float | None:
+    """The margin that moved most against the design's own, as a ratio (< 1: smaller; the lower gain margin
+    inverted, so that < 1 is worse for every margin)."""
+    ratios = []
+    for key in ("gain_margin", "gain_margin_low", "phase_margin_deg", "delay_margin_s"):
+        a, b = own.get(key), cell.get(key)
+        if a and b:
+            ratios.append(a / b if key == "gain_margin_low" else b / a)
+    return min(ratios) if ratios else None
+
+
+def plot_portability(port: Mapping[str, Any], path: Path) -> None:
+    """The matrix as a heatmap: each cell the worst margin ratio against the design's own (1 = the same), a tick
+    where the design holds, a cross where it fails."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    cells = port["cells"]
+    names = list(dict.fromkeys(c["design"] for c in cells))
+    own = {c["design"]: c for c in cells if c["design"] == c["on"]}
+    grid = np.full((len(names), len(names)), np.nan)
+    for c in cells:
+        r = _worst_ratio(c, own[c["design"]])
+        if r is not None and c["spectral_radius"] < 1.0:
+            grid[names.index(c["design"]), names.index(c["on"])] = r
+    fig, ax = plt.subplots(figsize=(1.1 * len(names) + 3, 0.8 * len(names) + 2), constrained_layout=True)
+    im = ax.imshow(grid, cmap="RdYlGn", vmin=1 - 2 * port["margin_tol"], vmax=1.0)
+    for c in cells:
+        i, j = names.index(c["design"]), names.index(c["on"])
+        mark = "✓" if c["verdict"] == "holds" else "✗"
+        value = grid[i, j]
+        ax.text(j, i, f"{mark}\n{value:.4f}" if np.isfinite(value) else f"{mark}\nunstable", ha="center",
+                va="center", fontsize=8)
+    ax.set_xticks(range(len(names)), names, rotation=35, ha="right", fontsize=8)
+    ax.set_yticks(range(len(names)), names, fontsize=8)
+    ax.set_xlabel("run on")
+    ax.set_ylabel("LQR designed from")
+    ax.set_title(f"Portability: the worst margin on each engine over the design's own\n(✓ holds: within "
+                 f"{port['margin_tol']:.0%} and recovers on {port['scenario']})", fontsize=9)
+    fig.colorbar(im, ax=ax, shrink=0.8, label="worst margin ratio")
+    atomic.save_figure(fig, path, dpi=90)
+    plt.close(fig)
+
+
+def _portability(port: Mapping[str, Any] | None) -> list[str]:
+    """The portability section: each design's margins and nonlinear run on every engine, and the verdicts."""
+    if not port:
+        return []
+    cells = port["cells"]
+    own = {c["design"]: c for c in cells if c["design"] == c["on"]}
+    held = sum(c["verdict"] == "holds" for c in cells)
+    lines = ["### Portability: a controller designed on one engine, run on the others", "",
+             "The discrete LQR (Bryson's weights) designed from each simulator's own one-interval map (free wheel, "
+             "motor actuation, upright), run on every simulator: its margins on that engine's map and its "
+             f"nonlinear `{port['scenario']}` run (30 deg, the motor saturated at the start). A cell holds when the "
+             f"loop is stable there, recovers, and no margin falls more than {port['margin_tol']:.0%} short of the "
+             f"design's own (the diagonal). {held} of {len(cells)} cells hold.", "",
+             "| designed from | run on | spectral radius | gain margin up / down | phase margin | delay margin | "
+             "overshoot | settled at | worst margin ratio | verdict |",
+             "|---|---|---|---|---|---|---|---|---|---|"]
+    for c in cells:
+        r = _worst_ratio(c, own[c["design"]])
+        lines.append(
+            f"| `{c['design']}` | `{c['on']}` | {c['spectral_radius']:.6f} | {_g(c['gain_margin'])} / "
+            f"{_g(c['gain_margin_low'])} | {_g(c['phase_margin_deg'])}° | "
+            f"{_g(None if c['delay_margin_s'] is None else c['delay_margin_s'] * 1e3)} ms | "
+            f"{_g(c.get('overshoot_deg'))}° | {_g(c.get('settling_s'))} s | {_g(r, '.4f')} | "
+            f"{c['verdict']}{': ' + c['why'] if c['why'] else ''}"
+            + (" (expected: " + c["expected_why"] + ")" if c.get("expected_why") else "")
+            + ("" if c.get("as_expected", True) else " **(unexpected)**") + " |")
+    return lines + ["", "![portability](portability.png)", ""]
 
 
 def _along(entries: Sequence[Mapping[str, Any]]) -> list[str]:
