@@ -82,3 +82,15 @@ def test_a_cell_with_a_degraded_plant_may_fail_as_expected():
     assert [c["expected_why"] for c in said["cells"] if "weak-motor" in (c["design"], c["on"])] == ["an ablation"] * 3
     assert len(unexpected({"results": {}, "portability": plain})) == 2
     assert unexpected({"results": {}, "portability": said}) == []
+
+
+def test_a_plant_that_no_design_can_lift_is_not_a_portability_failure():
+    """examples/unholdable.toml (an 85 kg frame the motor cannot lift): the design recovers on no engine, its own
+    included; that is the plant's limit, said in a note, and the cell still holds."""
+    from pathlib import Path
+
+    from unicycle_xval.core.params import load_params
+
+    params = load_params(Path(__file__).resolve().parents[1] / "examples" / "unholdable.toml")
+    (cell,) = portability({"lagrange": reference(params, "free-motor")}, params)["cells"]
+    assert cell["recovers"] is False and cell["verdict"] == "holds" and "nor on the engine" in cell["note"]

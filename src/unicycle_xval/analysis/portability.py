@@ -13,9 +13,10 @@ central-difference Jacobians ``(A_i, B_i)`` from the linearisation (:mod:`unicyc
   |phi| is over 1 deg) and whether it recovers (the one criterion, :func:`~unicycle_xval.analysis.closedloop.
   recovered`).
 
-**Verdict** per cell: the design **holds** on *j* when it is stable there, recovers, and each margin is within
-:data:`MARGIN_TOL` of the design's own (the diagonal, *i* on *i*); otherwise the cell names what fails and by how
-much. The tolerance: the first-order engines' maps put the torque's effect on the angles up to 25 % high (Drake
+**Verdict** per cell: the design **holds** on *j* when it is stable there, recovers (where it recovers on its own
+engine: a unicycle whose motor cannot lift its frame recovers on none, which is the plant's limit, not the
+design's), and each margin is within :data:`MARGIN_TOL` of the design's own (the diagonal, *i* on *i*); otherwise
+the cell names what fails and by how much. The tolerance: the first-order engines' maps put the torque's effect on the angles up to 25 % high (Drake
 at 0.25 ms, 10 % for PyBullet and Pymunk at 0.1 ms: 1/n of the interval's n steps, the equilibrium
 linearisation's finding), and a margin moves by about that much as the loop gain does; 25 % is what two engines
 that both agree with the reference may differ by, so a design whose margin falls further on another engine has
@@ -115,10 +116,13 @@ def portability(lins: Mapping[str, tuple[np.ndarray, np.ndarray]], params: Param
             why.append(f"unstable on {cell['on']}'s linearisation (spectral radius {cell['spectral_radius']:.6f})")
         else:
             why += _margin_check(own[cell["design"]], cell)
+        home = own[cell["design"]]
         if cell.get("failed"):
             why.append(f"the run failed: {cell['failed']}")
-        elif cell["recovers"] is False:
+        elif cell["recovers"] is False and home.get("recovers") is not False:
             why.append("the nonlinear run does not recover")
+        elif cell["recovers"] is False:  # nor on its own engine: the plant's limit, not the design's portability
+            cell["note"] = "does not recover, nor on the engine it was designed on"
         cell["verdict"] = "holds" if not why else "fails"
         cell["why"] = "; ".join(why)
         odd = [degraded[n] for n in (cell["design"], cell["on"]) if n in degraded]

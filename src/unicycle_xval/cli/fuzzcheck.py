@@ -191,7 +191,8 @@ def _model_card(draw: Draw, params: Path, folder: Path) -> list[Problem]:
 
 def _linearise(draw: Draw, params: Path, folder: Path) -> list[Problem]:
     argv = ["linearise", "--params", str(params), "--simulator", "lagrange", "--simulator", "mujoco",
-            "--simulator", "pymunk", "--grid", "5", "--no-recovery", "--out", str(folder / "linearise"), "--quiet"]
+            "--simulator", "pymunk", "--grid", "5", "--no-recovery", "--along-states", "3", "--out",
+            str(folder / "linearise"), "--quiet"]
     return _ended_well("linearise", run_command(argv))
 
 
