@@ -94,3 +94,14 @@ def test_a_plant_that_no_design_can_lift_is_not_a_portability_failure():
     params = load_params(Path(__file__).resolve().parents[1] / "examples" / "unholdable.toml")
     (cell,) = portability({"lagrange": reference(params, "free-motor")}, params)["cells"]
     assert cell["recovers"] is False and cell["verdict"] == "holds" and "nor on the engine" in cell["note"]
+
+
+def test_a_map_no_lqr_can_stabilise_is_a_result_not_a_traceback():
+    """The fuzzer's case (examples/regressions/fuzz-stuck-hub-lqr.toml): a map whose unstable mode the torque
+    cannot reach has no design; its row says so, the other designs are run on it as usual."""
+    A, B = reference(DEFAULT, "free-motor")
+    result = portability({"lagrange": (A, B), "no-torque": (A, 0.0 * B)}, DEFAULT, runs=False)
+    assert result["designs"]["no-torque"] is None and "no LQR design from no-torque" in result["no_design"]["no-torque"]
+    cells = {(c["design"], c["on"]): c for c in result["cells"]}
+    assert cells[("no-torque", "lagrange")]["verdict"] == "no design" and cells[("no-torque", "lagrange")]["as_expected"]
+    assert cells[("lagrange", "no-torque")]["verdict"] == "fails"  # nothing the gain does reaches it: unstable

@@ -11,7 +11,8 @@ MPC, iLQR and gradient-based identification use the derivatives.
 analytic.rk4_interval`); its Jacobians ``A_k = dF/dx`` and ``B_k = dF/dtau`` are taken by a **complex step**
 through that very map (the model's ``_acc`` with ``cmath``'s sine and cosine): ``Im F(x + i e e_j) / e`` has no
 subtraction, so it is the derivative of the discrete map to round-off (~1e-16 relative), not a finite difference
-of it. (On the ideal plant the map is analytic; the hub's dry friction, which is not, is not on these scenarios.)
+of it. The plant is the viscous one, as at the equilibria (:func:`unicycle_xval.analysis.linear.smooth`: the hub's
+dry friction and cogging left out), whose map is analytic.
 
 **The engines' Jacobians** are the plant contract's central differences at each state
 (:func:`unicycle_xval.analysis.jacobians.finite_difference_at`, the perturbation the equilibrium linearisation
@@ -46,7 +47,7 @@ from ..engines.analytic import rk4_interval
 from ..judge import diagnose
 from .jacobians import (CEILING, FACTOR, FLOOR, RESET_INTERVALS, TORQUE_DELTA, expected_verdict, finite_difference_at,
                         one_interval, perturbation)
-from .linear import CASES, Case, relative_rows, row_errors, torque_scale
+from .linear import CASES, Case, relative_rows, row_errors, smooth, torque_scale
 
 #: states per scenario, spread evenly over the reference trajectory (the first included, the last excluded: it
 #: has no next interval)
@@ -144,7 +145,8 @@ def along_simulator(name: str, scenario: str | Scenario, params: Params, *, sim_
     if sc.variant:
         raise ValueError(f"scenario {sc.name!r} changes the plant: the along-trajectory Jacobians are of the ideal "
                          f"plant's scenarios ({', '.join(scenarios())})")
-    sim_params = params if sim_params is None else sim_params
+    sim_params = smooth(params if sim_params is None else sim_params)
+    params = smooth(params)  # the viscous plant, as the equilibria's: the hub's dry friction has no derivative
     case = case_of(sc)
     with make_plant("lagrange", params) as ref_plant:
         ref = simulate(ref_plant, sc, params)

@@ -96,10 +96,21 @@ def portability(lins: Mapping[str, tuple[np.ndarray, np.ndarray]], params: Param
     degraded = dict(degraded or {})
     h = params.controller.dt
     names = list(lins)
-    K = {i: design(*lins[i], params) for i in names}
+    K, no_design = {}, {}
+    for i in names:
+        try:
+            K[i] = design(*lins[i], params)
+        except (np.linalg.LinAlgError, ValueError) as exc:  # no stabilising solution: a result, said per cell
+            no_design[i] = (f"no LQR design from {i}'s map: {' '.join(str(exc).split())} (a mode on the unit circle "
+                            "the torque cannot reach, e.g. an undamped plant's)")
     cells = []
     own: dict[str, dict[str, Any]] = {}
     for i in names:
+        if i in no_design:
+            cells += [{"design": i, "on": j, "verdict": "no design", "why": no_design[i], "expected": "no design",
+                       "expected_why": "", "as_expected": True, "spectral_radius": None,
+                       **dict.fromkeys(MARGINS)} for j in names]
+            continue
         for j in names:
             A, B = lins[j]
             rho = float(np.max(np.abs(np.linalg.eigvals(A - np.outer(B, K[i])))))
@@ -111,6 +122,8 @@ def portability(lins: Mapping[str, tuple[np.ndarray, np.ndarray]], params: Param
             cell.update(_run(j, K[i], params) if runs else {"recovers": None})
             cells.append(cell)
     for cell in cells:
+        if cell.get("verdict") == "no design":
+            continue
         why = []
         if cell["spectral_radius"] >= 1.0:
             why.append(f"unstable on {cell['on']}'s linearisation (spectral radius {cell['spectral_radius']:.6f})")
@@ -129,8 +142,8 @@ def portability(lins: Mapping[str, tuple[np.ndarray, np.ndarray]], params: Param
         cell["expected"] = "fails" if odd else "holds"
         cell["expected_why"] = odd[0] if odd else ""
         cell["as_expected"] = cell["verdict"] == cell["expected"] or bool(odd)  # a degraded plant may also hold
-    return {"scenario": SCENARIO, "margin_tol": MARGIN_TOL, "designs": {i: K[i].tolist() for i in names},
-            "cells": cells}
+    return {"scenario": SCENARIO, "margin_tol": MARGIN_TOL,
+            "designs": {i: K[i].tolist() if i in K else None for i in names}, "no_design": no_design, "cells": cells}
 
 
 __all__ = ["MARGIN_TOL", "SCENARIO", "design", "portability"]

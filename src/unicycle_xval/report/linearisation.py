@@ -314,9 +314,11 @@ def plot_portability(port: Mapping[str, Any], path: Path) -> None:
 
     cells = port["cells"]
     names = list(dict.fromkeys(c["design"] for c in cells))
-    own = {c["design"]: c for c in cells if c["design"] == c["on"]}
+    own = {c["design"]: c for c in cells if c["design"] == c["on"] and c["verdict"] != "no design"}
     grid = np.full((len(names), len(names)), np.nan)
     for c in cells:
+        if c["design"] not in own:
+            continue
         r = _worst_ratio(c, own[c["design"]])
         if r is not None and c["spectral_radius"] < 1.0:
             grid[names.index(c["design"]), names.index(c["on"])] = r
@@ -326,7 +328,8 @@ def plot_portability(port: Mapping[str, Any], path: Path) -> None:
         i, j = names.index(c["design"]), names.index(c["on"])
         mark = "✓" if c["verdict"] == "holds" else "✗"
         value = grid[i, j]
-        ax.text(j, i, f"{mark}\n{value:.4f}" if np.isfinite(value) else f"{mark}\nunstable", ha="center",
+        what = "no design" if c["verdict"] == "no design" else "unstable"
+        ax.text(j, i, f"{mark}\n{value:.4f}" if np.isfinite(value) else f"{mark}\n{what}", ha="center",
                 va="center", fontsize=8)
     ax.set_xticks(range(len(names)), names, rotation=35, ha="right", fontsize=8)
     ax.set_yticks(range(len(names)), names, fontsize=8)
@@ -344,7 +347,7 @@ def _portability(port: Mapping[str, Any] | None) -> list[str]:
     if not port:
         return []
     cells = port["cells"]
-    own = {c["design"]: c for c in cells if c["design"] == c["on"]}
+    own = {c["design"]: c for c in cells if c["design"] == c["on"] and c["verdict"] != "no design"}
     held = sum(c["verdict"] == "holds" for c in cells)
     lines = ["### Portability: a controller designed on one engine, run on the others", "",
              "The discrete LQR (Bryson's weights) designed from each simulator's own one-interval map (free wheel, "
@@ -356,6 +359,9 @@ def _portability(port: Mapping[str, Any] | None) -> list[str]:
              "overshoot | settled at | worst margin ratio | verdict |",
              "|---|---|---|---|---|---|---|---|---|---|"]
     for c in cells:
+        if c["verdict"] == "no design":
+            lines.append(f"| `{c['design']}` | `{c['on']}` | — | — | — | — | — | — | — | {c['why']} |")
+            continue
         r = _worst_ratio(c, own[c["design"]])
         lines.append(
             f"| `{c['design']}` | `{c['on']}` | {c['spectral_radius']:.6f} | {_g(c['gain_margin'])} / "
