@@ -127,8 +127,9 @@ def test_a_scenario_that_changes_the_plant_is_refused():
 
 def test_the_command_writes_the_along_section(tmp_path, capsys):
     out = tmp_path / "lin"
+    # (paper is flagged along its trajectories, as expected: exit 0)
     assert main(["--simulator", "lagrange", "--simulator", "paper", "--grid", "3", "--no-recovery", "--along-states",
-                 "3", "--out", str(out), "--quiet"]) == 0  # paper flagged along its trajectories: expected
+                 "3", "--no-portability", "--out", str(out), "--quiet"]) == 0
     import json
 
     data = json.loads((out / "linearisation.json").read_text())

@@ -283,10 +283,11 @@ def test_the_recovery_angle_is_the_saturated_motor_against_gravity():
 def test_the_cli_writes_the_documented_file(tmp_path, capsys):
     out = tmp_path / "lin"
     rc = main(["--simulator", "lagrange", "--simulator", "pymunk", "--out", str(out), "--grid", "5", "--mf",
-               "15,85", "--no-recovery", "--quiet"])
+               "15,85", "--no-recovery", "--along-states", "2", "--quiet"])
     assert rc == 0, capsys.readouterr().err
     data = json.loads((out / "linearisation.json").read_text(encoding="utf-8"))
-    assert {"h_s", "params", "results", "stability"} <= set(data)
+    assert {"h_s", "params", "results", "stability", "along", "portability"} <= set(data)
+    assert len(data["portability"]["cells"]) == 4 and (out / "portability.png").stat().st_size > 0
     assert data["h_s"] == H and data["params"] == DEFAULT.as_dict()
     assert set(data["results"]) == {"lagrange", "pymunk"}
     closed = {"closed_loop_poles", "gain_margin", "phase_margin_deg", "delay_margin_s", "pole_max_abs_err"}
@@ -326,7 +327,7 @@ def test_the_cli_refuses_bad_input_in_one_line(argv, message, capsys, tmp_path):
 def test_an_unexpected_verdict_exits_1(tmp_path, monkeypatch, capsys):
     monkeypatch.setattr(jacobians, "expected_verdict", lambda sim, case: ("flagged", "a test's expectation"))
     rc = main(["--simulator", "lagrange", "--out", str(tmp_path), "--grid", "3", "--mf", "15", "--no-recovery",
-               "--quiet"])
+               "--along-states", "0", "--no-portability", "--quiet"])
     assert rc == 1 and "UNEXPECTED" in capsys.readouterr().out
 
 
