@@ -391,3 +391,16 @@ def test_the_stability_study_scales_with_the_unicycle():
     lo, hi, n = regions.scaled_kp_axis(small)
     assert lo < edge < hi and lo == pytest.approx(30.0 * edge / 147.15) and n == regions.KP_AXIS[2]
     assert regions.scaled_td_axis(small)[:2] == pytest.approx((2e-4, 20.0))  # with the 2 ms control interval
+
+
+def test_a_hub_with_dry_friction_is_linearised_as_the_viscous_plant():
+    """The hub's dry friction sticks at rest: the engines are linearised without it (and its cogging), as the
+    smooth reference is, so lagrange agrees with its own linear model (it was flagged at 1e8 x its bar)."""
+    from unicycle_xval.analysis import linearise as lin
+
+    sticky = DEFAULT.replace(plant={"hub_coulomb_Nm": 5.0, "hub_static_Nm": 5.0, "cogging_Nm": 3.0})
+    result = lin.linearise(["lagrange"], sticky, kp_axis=(30.0, 3e5, 2), td_axis=(1e-4, 10.0, 2), mf_values=[15.0],
+                           recovery=False)
+    assert result["checks"]["viscous"] is True
+    assert {e["verdict"] for e in result["results"]["lagrange"].values()} == {"agree"}
+    assert lin.unexpected(result) == []

@@ -22,7 +22,7 @@ from ..core.params import Params
 from ..core.simulators import SimulatorUnavailable, get_simulator
 from .closedloop import pole_summary, poles
 from .jacobians import CEILING, FACTOR, FLOOR, _linearise_task, mujoco_transition_check
-from .linear import CASES, EQUILIBRIA, paper_vs_lagrange, reference, time_scale, torque_scale
+from .linear import CASES, EQUILIBRIA, paper_vs_lagrange, reference, smooth, time_scale, torque_scale
 from .regions import stability
 
 # --- everything ------------------------------------------------------------------------------------------------
@@ -50,13 +50,17 @@ def linearise(simulators: Iterable[str], params: Params, *, executor: Executor |
     say = progress or (lambda _m: None)
     simulators = list(dict.fromkeys(simulators))
     t_start = time.perf_counter()
+    # The engines are linearised as the reference is: the viscous plant (the hub's dry friction and cogging, which
+    # are not smooth at rest, left out: with them the hub sticks at rest in every engine, lagrange too, and no
+    # engine's map is the smooth reference's).
+    viscous = smooth(params)
     if executor is None:
         done = {}
         for s in simulators:
-            done[s] = _linearise_task(s, params)
+            done[s] = _linearise_task(s, viscous)
             say(f"{s}: linearised in {done[s]['seconds']:.2f} s")
     else:
-        futures = {s: executor.submit(_linearise_task, s, params) for s in simulators}
+        futures = {s: executor.submit(_linearise_task, s, viscous) for s in simulators}
         done = {s: f.result() for s, f in futures.items()}
         for s in simulators:
             say(f"{s}: linearised in {done[s]['seconds']:.2f} s")
@@ -65,7 +69,8 @@ def linearise(simulators: Iterable[str], params: Params, *, executor: Executor |
                               "seconds": {s: done[s]["seconds"] for s in simulators},
                               "reference": "lagrange, exact zero-order hold (scipy.linalg.expm)",
                               "factor": FACTOR, "floor": FLOOR, "ceiling": CEILING,
-                              "omega0_per_s": time_scale(params), "torque_scale_Nm": torque_scale(params)}
+                              "omega0_per_s": time_scale(params), "torque_scale_Nm": torque_scale(params),
+                              "viscous": viscous is not params}
     checks["reference_poles"] = {}
     for c in CASES:
         A, B = reference(params, c)
@@ -76,7 +81,7 @@ def linearise(simulators: Iterable[str], params: Params, *, executor: Executor |
         spec = get_simulator(s)
         if "ideal-rolling" in spec.tags and spec.target.endswith(":MujocoPlant"):
             try:
-                checks["mujoco_transition_fd"][s] = {eq: mujoco_transition_check(s, params, equilibrium=eq)
+                checks["mujoco_transition_fd"][s] = {eq: mujoco_transition_check(s, viscous, equilibrium=eq)
                                                      for eq in EQUILIBRIA}
             except (SimulatorUnavailable, ValueError, RuntimeError) as exc:
                 checks["mujoco_transition_fd"][s] = {"error": str(exc)}

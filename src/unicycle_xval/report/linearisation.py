@@ -215,6 +215,9 @@ def markdown(result: Mapping[str, Any]) -> str:
              "from its step refinement, Richardson at the registry's order + the finite difference's own error, "
              f"from twice the perturbation + what a reset adds to one interval, from the {RESET_INTERVALS}-interval "
              "map against the power of the one-interval map); \"worst row / bar\" is the largest ratio.", ""]
+    if checks.get("viscous"):
+        lines += ["The plant in use has the hub's dry friction or cogging: not smooth at rest (the hub sticks), so "
+                  "every engine is linearised as the reference is, without them (the viscous plant).", ""]
     lines += ["| simulator | case | A rel. err | B rel. err | worst row / bar | pole err | gain margin | "
               "phase margin | delay margin | verdict |",
               "|---|---|---|---|---|---|---|---|---|---|"]
