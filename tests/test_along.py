@@ -141,3 +141,25 @@ def test_the_command_writes_the_along_section(tmp_path, capsys):
     assert "along" in capsys.readouterr().out
     assert main(["--along-states", "-1", "--out", str(tmp_path / "x")]) == 2
     assert "--along-states: must be a whole number >= 0" in capsys.readouterr().err
+
+
+def test_mujocos_own_route_along_the_trajectory():
+    """mjd_transitionFD chained over the interval's steps along the engine's motion, in minimal coordinates: the
+    centred differences meet the plant contract's on the same model (implicitfast) to 1e-3, the forward ones are
+    coarser; against the exact RK4 reference both differ by implicitfast's first order on B's angles, which is
+    1/n of the interval's n = 4 steps (the equilibrium linearisation's finding for the first-order engines)."""
+    from conftest import require
+
+    require("mujoco", why="MuJoCo's own derivative route")
+    from unicycle_xval.analysis.routes import mujoco_transition_along
+
+    centred = mujoco_transition_along("mujoco", DEFAULT, count=4, centred=True)
+    forward = mujoco_transition_along("mujoco", DEFAULT, count=4, centred=False)
+    assert centred["A_rel_err"] < 3e-4 and centred["B_rel_err"] < 1e-3, centred
+    # the chain along the motion: taken as stationary over the interval (no step between the transitions) the
+    # phi_dot row is 3e-4 off; chained, 1.6e-5 (measured)
+    assert centred["A_row_err"][3] < 1e-4, centred["A_row_err"]
+    assert forward["A_rel_err"] > 10 * centred["A_rel_err"]
+    for r in (centred, forward):
+        assert r["B_rel_err_exact"] == pytest.approx(0.25, abs=0.02)
+        assert r["contract_s_per_jacobian"] > 0 and r["engine_s_per_jacobian"] > 0

@@ -99,6 +99,18 @@ def linearise(simulators: Iterable[str], params: Params, *, executor: Executor |
 
         t0 = time.perf_counter()
         out["along"] = along(simulators, params, count=along_states)
+        from .routes import mujoco_transition_along
+
+        checks["mujoco_transition_fd_along"] = {}
+        for s in simulators:
+            spec = get_simulator(s)
+            if "ideal-rolling" in spec.tags and spec.target.endswith(":MujocoPlant"):
+                try:
+                    checks["mujoco_transition_fd_along"][s] = [
+                        mujoco_transition_along(s, params, count=min(along_states, 6), centred=c)
+                        for c in (True, False)]
+                except (SimulatorUnavailable, ValueError, RuntimeError) as exc:
+                    checks["mujoco_transition_fd_along"][s] = [{"error": str(exc)}]
         checks["seconds"]["along"] = time.perf_counter() - t0
         say(f"along the trajectories: {len(out['along'])} pairs in {checks['seconds']['along']:.1f} s")
     if portable:

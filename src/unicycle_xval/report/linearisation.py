@@ -292,8 +292,29 @@ def markdown(result: Mapping[str, Any]) -> str:
     lines += ["", result["stability"]["finding"], "", "![closed-loop poles](poles.png)", "",
               "![stability regions and the mf study](stability.png)", ""]
     lines += _along(result.get("along", []))
+    lines += _routes(result["checks"].get("mujoco_transition_fd_along", {}))
     lines += _portability(result.get("portability"))
     return "\n".join(lines)
+
+
+def _routes(routes: Mapping[str, Sequence[Mapping[str, Any]]]) -> list[str]:
+    """The engines' own derivative routes along the trajectory (MuJoCo's mjd_transitionFD)."""
+    rows = [r for entries in routes.values() for r in entries if "error" not in r]
+    if not rows:
+        return []
+    lines = ["#### The engines' own derivative routes, along the trajectory", "",
+             "MuJoCo's `mjd_transitionFD` (its finite-differenced step, chained over the interval's steps along the "
+             "engine's own motion, in minimal coordinates) against the plant contract's central differences of the "
+             "same model (implicitfast) and against the reference's exact derivative (which differs by implicitfast's "
+             "first-order error), at states along `fig8-closed-loop-motor`:", "",
+             "| simulator | route | A / B rel. err vs plant contract | A / B rel. err vs exact | cost per Jacobian: "
+             "contract / route |", "|---|---|---|---|---|"]
+    for r in rows:
+        lines.append(f"| `{r['simulator']}` | {r['route']} | {r['A_rel_err']:.2g} / {r['B_rel_err']:.2g} | "
+                     f"{r['A_rel_err_exact']:.2g} / {r['B_rel_err_exact']:.2g} | "
+                     f"{r['contract_s_per_jacobian'] * 1e3:.2g} ms / {r['engine_s_per_jacobian'] * 1e3:.2g} ms |")
+    errors = [f"`{s}`: {r['error']}" for s, entries in routes.items() for r in entries if "error" in r]
+    return lines + ([""] + errors if errors else []) + [""]
 
 
 def _worst_ratio(cell: Mapping[str, Any], own: Mapping[str, Any]) -> float | None:

@@ -1,0 +1,99 @@
+"""Each engine's own derivative route along the trajectories, beside the plant contract's central differences.
+
+**MuJoCo**: ``mujoco.mjd_transitionFD`` (its finite-differenced step, forward or centred) along the reference
+trajectory, on the suite's ideal-rolling model with the ``implicitfast`` integrator (``mjd_transitionFD`` refuses
+RK4), free wheel under motor actuation (the hub motor is the model's actuator: B is its ctrl column). Away from
+equilibrium the step map is not stationary, so the interval's Jacobian is the chain of the steps' along the
+engine's own motion from the state with the control held: ``A = A_n ... A_1``, ``B = sum_k A_n ... A_{k+1} B_k``,
+each step's taken where the previous one left the model; mapped to the minimal coordinates as at the equilibrium
+(:func:`unicycle_xval.analysis.jacobians.mujoco_transition_check`: the rolling Jacobian in, the observation out).
+It is compared with the plant contract's central differences of the same model (the same integrator), row by row
+as everywhere (:func:`unicycle_xval.analysis.linear.row_errors`), and with the reference's exact derivative (which
+differs by implicitfast's own first-order error: 10-25 % on B's angles, as the first-order engines'), with the
+cost of one interval's Jacobian by each route.
+"""
+
+from __future__ import annotations
+
+import time
+from typing import Any
+
+import numpy as np
+
+from ..core.loop import simulate
+from ..core.params import Params
+from ..core.scenarios import SCENARIOS
+from ..core.simulators import make_plant
+from .along import _torque, exact_jacobian, states
+from .jacobians import finite_difference_at, perturbation
+from .linear import CASES, row_errors, smooth
+
+#: mjd_transitionFD's perturbation away from equilibrium (as at the upright one: well under solimp's 1 mm width)
+TRANSITION_EPS = 1e-6
+#: the scenarios of the route: the free wheel under motor actuation (the hub motor is MuJoCo's actuator)
+SCENARIOS_MOTOR = ("fig8-closed-loop-motor",)
+
+
+def mujoco_transition_along(simulator: str, params: Params, *, scenario: str = "fig8-closed-loop-motor",
+                            count: int = 6, centred: bool = True, eps: float = TRANSITION_EPS) -> dict[str, Any]:
+    """mjd_transitionFD's interval Jacobians at ``count`` states along ``scenario``'s reference trajectory against
+    the plant contract's central differences of the same model; the largest row errors and each route's cost."""
+    import mujoco
+
+    from ..engines import planar
+
+    sc = SCENARIOS[scenario]
+    if sc.clamped or sc.actuation != "motor":
+        raise ValueError(f"{scenario}: mjd_transitionFD's route needs the free wheel under motor actuation")
+    params = smooth(params)
+    case = CASES["free-motor"]
+    with make_plant("lagrange", params) as ref_plant:
+        ref = simulate(ref_plant, sc, params)
+    delta = perturbation(simulator)
+    worst_a, worst_b = np.zeros(case.n), np.zeros(2)
+    exact_a, exact_b = np.zeros(case.n), np.zeros(2)
+    t_contract = t_engine = 0.0
+    with make_plant(simulator, params, integrator="implicitfast") as plant:
+        m, d = plant.model, plant.data
+        joints = ("slide_x", "pitch", "wheel_hinge")
+        dof = [int(m.joint(j).dofadr[0]) for j in joints]
+        nv, n, act = m.nv, plant.substeps, int(m.actuator("hub_motor").id)
+        rw = float(plant.rw)
+        Jr = np.zeros((nv, 2))
+        Jr[dof] = planar.rolling_jacobian(rw, joints)
+        J = np.block([[Jr, np.zeros((nv, 2))], [np.zeros((nv, 2)), Jr]])
+        L = np.zeros((2, nv))
+        L[0, dof[1]] = L[0, dof[2]] = 1.0  # theta = pitch + wheel_hinge
+        L[1, dof[1]] = 1.0  # phi = pitch
+        P = np.block([[L, np.zeros((2, nv))], [np.zeros((2, nv)), L]])
+        size = 2 * nv + m.na
+        for k in states(ref, count):
+            x, tau = np.array(ref.state[k]), _torque(float(ref.tau[k]), params)
+            t0 = time.perf_counter()
+            A_fd, B_fd = finite_difference_at(plant, case, x, tau, delta, params)
+            t1 = time.perf_counter()
+            plant.reset(list(x), clamped=False, actuation="motor")
+            d.ctrl[act] = tau
+            A_int, B_int = np.eye(size), np.zeros(size)
+            for _ in range(n):
+                As, Bs = np.zeros((size, size)), np.zeros((size, m.nu))
+                mujoco.mjd_transitionFD(m, d, eps, centred, As, Bs, None, None)
+                A_int, B_int = As @ A_int, As @ B_int + Bs[:, act]
+                mujoco.mj_step(m, d)
+            t2 = time.perf_counter()
+            t_contract, t_engine = t_contract + (t1 - t0), t_engine + (t2 - t1)
+            A_min, B_min = P @ A_int @ J, P @ B_int
+            a_err, b_err = row_errors(A_min, B_min, A_fd, B_fd, case, params)
+            worst_a, worst_b = np.maximum(worst_a, a_err), np.maximum(worst_b, b_err)
+            a_ex, b_ex = row_errors(A_min, B_min, *exact_jacobian(params, case, x, tau), case, params)
+            exact_a, exact_b = np.maximum(exact_a, a_ex), np.maximum(exact_b, b_ex)
+    runs = max(1, len(states(ref, count)))
+    return {"simulator": simulator, "route": f"mjd_transitionFD ({'centred' if centred else 'forward'}, eps {eps:g})",
+            "scenario": scenario, "states": count, "integrator": "implicitfast",
+            "A_rel_err": float(worst_a.max()), "B_rel_err": float(worst_b.max()),
+            "A_row_err": worst_a.tolist(), "B_block_err": worst_b.tolist(),
+            "A_rel_err_exact": float(exact_a.max()), "B_rel_err_exact": float(exact_b.max()),
+            "contract_s_per_jacobian": t_contract / runs, "engine_s_per_jacobian": t_engine / runs}
+
+
+__all__ = ["mujoco_transition_along"]
