@@ -163,3 +163,21 @@ def test_mujocos_own_route_along_the_trajectory():
     for r in (centred, forward):
         assert r["B_rel_err_exact"] == pytest.approx(0.25, abs=0.02)
         assert r["contract_s_per_jacobian"] > 0 and r["engine_s_per_jacobian"] > 0
+
+
+def test_pinocchios_derivatives_of_the_urdf_are_the_models_own(monkeypatch):
+    """Pinocchio's RNEA derivatives of the generated URDF, projected on the rolling constraint, meet the analytic
+    model's partial derivatives to round-off (1e-8) on Table 1 and on another unicycle; against a model with a 5 %
+    heavier frame they do not."""
+    from conftest import require
+
+    require("pinocchio", why="Pinocchio's own derivative route")
+    from unicycle_xval.analysis import routes
+
+    other = DEFAULT.replace(plant={"mf": 20.0, "rf": 0.4, "If": 0.8})
+    for params in (DEFAULT, other):
+        assert routes.pinocchio_along(params, count=4)["rel_err"] < 1e-8
+    real = routes._analytic_partials
+    heavy = DEFAULT.replace(plant={"mf": 1.05 * DEFAULT.plant.mf})
+    monkeypatch.setattr(routes, "_analytic_partials", lambda params, x, tau: real(heavy, x, tau))
+    assert routes.pinocchio_along(DEFAULT, count=4)["rel_err"] > 1e-3

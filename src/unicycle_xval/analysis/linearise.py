@@ -111,6 +111,12 @@ def linearise(simulators: Iterable[str], params: Params, *, executor: Executor |
                         for c in (True, False)]
                 except (SimulatorUnavailable, ValueError, RuntimeError) as exc:
                     checks["mujoco_transition_fd_along"][s] = [{"error": str(exc)}]
+        try:
+            from .routes import pinocchio_along
+
+            checks["pinocchio_along"] = pinocchio_along(params, count=min(along_states, 6))
+        except ImportError as exc:  # Pinocchio is optional (the test extra has it)
+            checks["pinocchio_along"] = {"error": f"Pinocchio is not installed ({exc})"}
         checks["seconds"]["along"] = time.perf_counter() - t0
         say(f"along the trajectories: {len(out['along'])} pairs in {checks['seconds']['along']:.1f} s")
     if portable:

@@ -96,4 +96,98 @@ def mujoco_transition_along(simulator: str, params: Params, *, scenario: str = "
             "contract_s_per_jacobian": t_contract / runs, "engine_s_per_jacobian": t_engine / runs}
 
 
-__all__ = ["mujoco_transition_along"]
+
+
+# --- Pinocchio ---------------------------------------------------------------------------------------------------
+
+
+def _analytic_partials(params: Params, x: np.ndarray, tau: float) -> tuple[np.ndarray, np.ndarray]:
+    """d(theta_ddot, phi_ddot)/d(theta, phi, theta_dot, phi_dot) and d/dtau of the lagrange model, motor actuation,
+    free wheel, no viscous friction (Pinocchio has none): a complex step through the model's ``_acc``."""
+    import cmath
+
+    from ..core.dynamics import AnalyticModel
+
+    model = AnalyticModel(params.replace(plant={"mu_phi": 0.0, "mu_theta": 0.0}).plant, "lagrange")
+
+    def acc(phi, td, pd, t):
+        return np.array(model._acc(phi, td, pd, t, True, False, sin=cmath.sin, cos=cmath.cos))
+
+    h = 1e-30
+    dx = np.zeros((2, 4))
+    for j in (1, 2, 3):  # theta is cyclic: its column is 0
+        args = [complex(x[1]), complex(x[2]), complex(x[3])]
+        args[j - 1] += 1j * h
+        dx[:, j] = np.imag(acc(*args, complex(tau))) / h
+    du = np.imag(acc(complex(x[1]), complex(x[2]), complex(x[3]), tau + 1j * h)) / h
+    return dx, du
+
+
+def pinocchio_along(params: Params, *, scenario: str = "fig8-closed-loop-motor", count: int = 6) -> dict[str, Any]:
+    """Pinocchio's analytic derivatives of the URDF's dynamics (``computeRNEADerivatives``, continuous time) along
+    ``scenario``'s reference trajectory, projected onto (theta, phi) through the rolling Jacobian (constant: x =
+    rw theta), against the analytic model's own partial derivatives (a complex step through its accelerations),
+    friction left out (Pinocchio models none).
+
+    With ``tau_j = RNEA(q, v, a)`` of the tree and ``J`` the rolling Jacobian, the rolling dynamics are
+    ``J^T RNEA(J q, J v, J qdd) = Q tau``, so ``dqdd/dq = -M^-1 J^T (dtau_j/dq) J``, ``dqdd/dv = -M^-1 J^T
+    (dtau_j/dv) J`` and ``dqdd/dtau = M^-1 Q`` with ``M = J^T M_j J`` (ABA's derivatives are the tree's, which
+    has no rolling: the projection needs the inverse dynamics')."""
+    import os
+    import tempfile
+
+    import pinocchio as pin
+
+    from ..engines import planar
+    from ..engines.pinocchio_terms import load
+    from ..engines.urdf import urdf_text
+
+    sc = SCENARIOS[scenario]
+    if sc.clamped or sc.actuation != "motor":
+        raise ValueError(f"{scenario}: the route is the free wheel under motor actuation")
+    params = smooth(params).replace(plant={"mu_phi": 0.0, "mu_theta": 0.0})
+    with make_plant("lagrange", params) as ref_plant:
+        ref = simulate(ref_plant, sc, params)
+    fd, file = tempfile.mkstemp(prefix="unicycle-", suffix=".urdf")
+    try:
+        with os.fdopen(fd, "w", encoding="utf-8") as fh:
+            fh.write(urdf_text(params.plant))
+        model, data, order = load(file)
+        model.gravity.linear = np.array([0.0, 0.0, -float(params.plant.g)])
+        J = np.zeros((model.nv, 2))
+        J[order] = planar.rolling_jacobian(params.plant.rw)
+        Q = np.array([-1.0, 1.0])  # motor actuation
+        worst, scale = 0.0, 0.0
+        t_pin = t_ref = 0.0
+        picked = states(ref, count)
+        for k in picked:
+            x, tau = np.array(ref.state[k]), float(ref.tau[k])
+            t0 = time.perf_counter()
+            q = pin.integrate(model, pin.neutral(model), J @ x[:2])
+            v = J @ x[2:]
+            upper = pin.crba(model, data, q)
+            M = J.T @ (np.triu(upper) + np.triu(upper, 1).T) @ J
+            bias = J.T @ pin.nonLinearEffects(model, data, q, v)
+            qdd = np.linalg.solve(M, Q * tau - bias)
+            pin.computeRNEADerivatives(model, data, q, v, J @ qdd)
+            Minv = np.linalg.inv(M)
+            dq = -Minv @ J.T @ data.dtau_dq @ J
+            dv = -Minv @ J.T @ data.dtau_dv @ J
+            pin_x, pin_u = np.hstack([dq, dv]), Minv @ Q
+            t1 = time.perf_counter()
+            ref_x, ref_u = _analytic_partials(params, x, tau)
+            t2 = time.perf_counter()
+            t_pin, t_ref = t_pin + (t1 - t0), t_ref + (t2 - t1)
+            size = max(float(np.max(np.abs(ref_x))), float(np.max(np.abs(ref_u))))
+            worst = max(worst, float(np.max(np.abs(pin_x - ref_x))) / size,
+                        float(np.max(np.abs(pin_u - ref_u))) / float(np.max(np.abs(ref_u))))
+            scale = max(scale, size)
+    finally:
+        os.unlink(file)
+    runs = max(1, len(picked))
+    return {"route": "Pinocchio computeRNEADerivatives (continuous time), projected on the rolling constraint",
+            "scenario": scenario, "states": count, "rel_err": worst,
+            "engine_s_per_jacobian": t_pin / runs, "reference_s_per_jacobian": t_ref / runs}
+
+
+__all__ = ["mujoco_transition_along", "pinocchio_along"]

@@ -292,15 +292,15 @@ def markdown(result: Mapping[str, Any]) -> str:
     lines += ["", result["stability"]["finding"], "", "![closed-loop poles](poles.png)", "",
               "![stability regions and the mf study](stability.png)", ""]
     lines += _along(result.get("along", []))
-    lines += _routes(result["checks"].get("mujoco_transition_fd_along", {}))
+    lines += _routes(result["checks"].get("mujoco_transition_fd_along", {}), result["checks"].get("pinocchio_along"))
     lines += _portability(result.get("portability"))
     return "\n".join(lines)
 
 
-def _routes(routes: Mapping[str, Sequence[Mapping[str, Any]]]) -> list[str]:
-    """The engines' own derivative routes along the trajectory (MuJoCo's mjd_transitionFD)."""
+def _routes(routes: Mapping[str, Sequence[Mapping[str, Any]]], pin: Mapping[str, Any] | None = None) -> list[str]:
+    """The engines' own derivative routes along the trajectory (MuJoCo's mjd_transitionFD, Pinocchio's)."""
     rows = [r for entries in routes.values() for r in entries if "error" not in r]
-    if not rows:
+    if not rows and not pin:
         return []
     lines = ["#### The engines' own derivative routes, along the trajectory", "",
              "MuJoCo's `mjd_transitionFD` (its finite-differenced step, chained over the interval's steps along the "
@@ -314,6 +314,13 @@ def _routes(routes: Mapping[str, Sequence[Mapping[str, Any]]]) -> list[str]:
                      f"{r['A_rel_err_exact']:.2g} / {r['B_rel_err_exact']:.2g} | "
                      f"{r['contract_s_per_jacobian'] * 1e3:.2g} ms / {r['engine_s_per_jacobian'] * 1e3:.2g} ms |")
     errors = [f"`{s}`: {r['error']}" for s, entries in routes.items() for r in entries if "error" in r]
+    if pin and "error" not in pin:
+        lines += ["", f"Pinocchio on the URDF ({pin['route']}), continuous time, against the analytic model's own "
+                      f"partial derivatives (a complex step), friction left out: largest relative difference "
+                      f"{pin['rel_err']:.2g} over {pin['states']} states ({pin['engine_s_per_jacobian'] * 1e3:.2g} ms "
+                      "per Jacobian)."]
+    elif pin:
+        errors.append(f"Pinocchio: {pin['error']}")
     return lines + ([""] + errors if errors else []) + [""]
 
 
