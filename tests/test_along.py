@@ -181,3 +181,20 @@ def test_pinocchios_derivatives_of_the_urdf_are_the_models_own(monkeypatch):
     heavy = DEFAULT.replace(plant={"mf": 1.05 * DEFAULT.plant.mf})
     monkeypatch.setattr(routes, "_analytic_partials", lambda params, x, tau: real(heavy, x, tau))
     assert routes.pinocchio_along(DEFAULT, count=4)["rel_err"] > 1e-3
+
+
+def test_drakes_autodiff_route_and_its_refusal():
+    """Drake's SAP steps taken on AutoDiffXd are the derivative of the very step the plant contract runs: they meet
+    its central differences to 1e-5 (A, the difference's own error) and 1e-8 (B, linear in the torque); against the
+    exact RK4 reference they differ by SAP's first order, 1/4 on B's angles. The contact variant's plant alone has
+    no SceneGraph for its geometry query: Drake's own message is the result."""
+    from conftest import require
+
+    require("pydrake", why="Drake's own derivative route")
+    from unicycle_xval.analysis.routes import drake_autodiff_along
+
+    ideal = drake_autodiff_along("drake", DEFAULT, count=3)
+    assert ideal["A_rel_err"] < 1e-5 and ideal["B_rel_err"] < 1e-8, ideal
+    assert ideal["B_rel_err_exact"] == pytest.approx(0.25, abs=0.02)
+    refused = drake_autodiff_along("drake-contact", DEFAULT, count=3)
+    assert "query input port" in refused["refused"] and "A_rel_err" not in refused

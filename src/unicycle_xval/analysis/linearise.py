@@ -101,16 +101,25 @@ def linearise(simulators: Iterable[str], params: Params, *, executor: Executor |
         out["along"] = along(simulators, params, count=along_states)
         from .routes import mujoco_transition_along
 
-        checks["mujoco_transition_fd_along"] = {}
+        checks["routes_along"] = {}
         for s in simulators:
             spec = get_simulator(s)
             if "ideal-rolling" in spec.tags and spec.target.endswith(":MujocoPlant"):
                 try:
-                    checks["mujoco_transition_fd_along"][s] = [
+                    checks["routes_along"][s] = [
                         mujoco_transition_along(s, params, count=min(along_states, 6), centred=c)
                         for c in (True, False)]
                 except (SimulatorUnavailable, ValueError, RuntimeError) as exc:
-                    checks["mujoco_transition_fd_along"][s] = [{"error": str(exc)}]
+                    checks["routes_along"][s] = [{"error": str(exc)}]
+        from .routes import drake_autodiff_along
+
+        for s in simulators:
+            if get_simulator(s).target.endswith(":DrakePlant"):
+                try:
+                    checks["routes_along"].setdefault(s, []).append(
+                        drake_autodiff_along(s, params, count=min(along_states, 6)))
+                except (SimulatorUnavailable, ImportError, ValueError) as exc:
+                    checks["routes_along"].setdefault(s, []).append({"error": str(exc)})
         try:
             from .routes import pinocchio_along
 

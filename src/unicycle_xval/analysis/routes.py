@@ -190,4 +190,75 @@ def pinocchio_along(params: Params, *, scenario: str = "fig8-closed-loop-motor",
             "engine_s_per_jacobian": t_pin / runs, "reference_s_per_jacobian": t_ref / runs}
 
 
-__all__ = ["mujoco_transition_along", "pinocchio_along"]
+# --- Drake -------------------------------------------------------------------------------------------------------
+
+
+def drake_autodiff_along(simulator: str, params: Params, *, scenario: str = "fig8-closed-loop-motor",
+                         count: int = 6) -> dict[str, Any]:
+    """Drake's own route: the adapter's MultibodyPlant converted with ``ToAutoDiffXd``, the interval's discrete
+    steps (SAP, the coupler constraint active) taken on AutoDiffXd state and torque seeded with the minimal
+    coordinates' identity (slide_x = rw theta, pitch = phi, wheel = theta): the derivative of the very step the
+    plant contract runs, exact to round-off, at ``count`` states along ``scenario``'s reference trajectory, against
+    the plant contract's central differences and the reference's exact derivative. Where Drake refuses (the contact
+    variant's plant alone has no SceneGraph to answer its geometry query), the result carries Drake's own message
+    under ``"refused"``."""
+    from pydrake.autodiffutils import AutoDiffXd, ExtractGradient, InitializeAutoDiff
+
+    sc = SCENARIOS[scenario]
+    if sc.clamped or sc.actuation != "motor":
+        raise ValueError(f"{scenario}: the route is the free wheel under motor actuation")
+    params = smooth(params)
+    case = CASES["free-motor"]
+    with make_plant("lagrange", params) as ref_plant:
+        ref = simulate(ref_plant, sc, params)
+    delta = perturbation(simulator)
+    worst_a, worst_b = np.zeros(case.n), np.zeros(2)
+    exact_a, exact_b = np.zeros(case.n), np.zeros(2)
+    t_contract = t_engine = 0.0
+    picked = states(ref, count)
+    with make_plant(simulator, params) as plant:
+        iq, iv, rw, nv = plant._iq, plant._iv, plant.rw, plant.nv
+        ad = plant.plant.ToAutoDiffXd()
+        ctx = ad.CreateDefaultContext()
+        if plant.coupler is not None:
+            ad.SetConstraintActiveStatus(ctx, plant.coupler, True)
+        zero = AutoDiffXd(0.0)
+        ad.get_actuation_input_port().FixValue(ctx, np.array([zero] * ad.num_actuated_dofs(), dtype=object))
+        for k in picked:
+            x, tau = np.array(ref.state[k]), _torque(float(ref.tau[k]), params)
+            t0 = time.perf_counter()
+            A_fd, B_fd = finite_difference_at(plant, case, x, tau, delta, params)
+            t1 = time.perf_counter()
+            z = InitializeAutoDiff(np.r_[x, tau]).reshape(-1)
+            q, v, Q = (np.array([zero] * nv, dtype=object) for _ in range(3))
+            q[iq["slide_x"]], q[iq["pitch"]], q[iq["wheel_absolute"]] = rw * z[0], z[1], z[0]
+            v[iv["slide_x"]], v[iv["pitch"]], v[iv["wheel_absolute"]] = rw * z[2], z[3], z[2]
+            Q[iv["pitch"]], Q[iv["wheel_absolute"]] = z[4], -z[4]  # the hub motor: frame and wheel pushed apart
+            try:
+                ad.SetPositions(ctx, q)
+                ad.SetVelocities(ctx, v)
+                ad.get_applied_generalized_force_input_port().FixValue(ctx, Q)
+                for _ in range(plant.substeps):
+                    ctx.SetDiscreteState(ad.EvalUniquePeriodicDiscreteUpdate(ctx).value())
+            except RuntimeError as exc:  # Drake's own refusal, verbatim
+                return {"simulator": simulator, "route": "Drake AutoDiffXd (ToAutoDiffXd)",
+                        "refused": " ".join(str(exc).split())}
+            qf, vf = ad.GetPositions(ctx), ad.GetVelocities(ctx)
+            G = ExtractGradient(np.array([qf[iq["wheel_absolute"]], qf[iq["pitch"]], vf[iv["wheel_absolute"]],
+                                          vf[iv["pitch"]]]))
+            t2 = time.perf_counter()
+            t_contract, t_engine = t_contract + (t1 - t0), t_engine + (t2 - t1)
+            A_ad, B_ad = G[:, :4], G[:, 4]
+            a_err, b_err = row_errors(A_ad, B_ad, A_fd, B_fd, case, params)
+            worst_a, worst_b = np.maximum(worst_a, a_err), np.maximum(worst_b, b_err)
+            a_ex, b_ex = row_errors(A_ad, B_ad, *exact_jacobian(params, case, x, tau), case, params)
+            exact_a, exact_b = np.maximum(exact_a, a_ex), np.maximum(exact_b, b_ex)
+    runs = max(1, len(picked))
+    return {"simulator": simulator, "route": "Drake AutoDiffXd (ToAutoDiffXd, SAP steps on AutoDiffXd)",
+            "scenario": scenario, "states": count, "A_rel_err": float(worst_a.max()),
+            "B_rel_err": float(worst_b.max()), "A_rel_err_exact": float(exact_a.max()),
+            "B_rel_err_exact": float(exact_b.max()), "contract_s_per_jacobian": t_contract / runs,
+            "engine_s_per_jacobian": t_engine / runs}
+
+
+__all__ = ["drake_autodiff_along", "mujoco_transition_along", "pinocchio_along"]

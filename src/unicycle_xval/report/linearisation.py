@@ -292,21 +292,23 @@ def markdown(result: Mapping[str, Any]) -> str:
     lines += ["", result["stability"]["finding"], "", "![closed-loop poles](poles.png)", "",
               "![stability regions and the mf study](stability.png)", ""]
     lines += _along(result.get("along", []))
-    lines += _routes(result["checks"].get("mujoco_transition_fd_along", {}), result["checks"].get("pinocchio_along"))
+    lines += _routes(result["checks"].get("routes_along", {}), result["checks"].get("pinocchio_along"))
     lines += _portability(result.get("portability"))
     return "\n".join(lines)
 
 
 def _routes(routes: Mapping[str, Sequence[Mapping[str, Any]]], pin: Mapping[str, Any] | None = None) -> list[str]:
     """The engines' own derivative routes along the trajectory (MuJoCo's mjd_transitionFD, Pinocchio's)."""
-    rows = [r for entries in routes.values() for r in entries if "error" not in r]
-    if not rows and not pin:
+    rows = [r for entries in routes.values() for r in entries if "error" not in r and "refused" not in r]
+    refused = [r for entries in routes.values() for r in entries if "refused" in r]
+    if not rows and not pin and not refused:
         return []
     lines = ["#### The engines' own derivative routes, along the trajectory", "",
              "MuJoCo's `mjd_transitionFD` (its finite-differenced step, chained over the interval's steps along the "
-             "engine's own motion, in minimal coordinates) against the plant contract's central differences of the "
-             "same model (implicitfast) and against the reference's exact derivative (which differs by implicitfast's "
-             "first-order error), at states along `fig8-closed-loop-motor`:", "",
+             "engine's own motion, in minimal coordinates, on implicitfast) and Drake's AutoDiffXd (its SAP steps on "
+             "AutoDiffXd: exact) against the plant contract's central differences of the same model and against the "
+             "reference's exact derivative (which differs by each engine's first-order error), at states along "
+             "`fig8-closed-loop-motor`:", "",
              "| simulator | route | A / B rel. err vs plant contract | A / B rel. err vs exact | cost per Jacobian: "
              "contract / route |", "|---|---|---|---|---|"]
     for r in rows:
@@ -314,6 +316,8 @@ def _routes(routes: Mapping[str, Sequence[Mapping[str, Any]]], pin: Mapping[str,
                      f"{r['A_rel_err_exact']:.2g} / {r['B_rel_err_exact']:.2g} | "
                      f"{r['contract_s_per_jacobian'] * 1e3:.2g} ms / {r['engine_s_per_jacobian'] * 1e3:.2g} ms |")
     errors = [f"`{s}`: {r['error']}" for s, entries in routes.items() for r in entries if "error" in r]
+    for r in refused:
+        lines += ["", f"`{r['simulator']}`, {r['route']}: Drake refuses: \"{r['refused']}\""]
     if pin and "error" not in pin:
         lines += ["", f"Pinocchio on the URDF ({pin['route']}), continuous time, against the analytic model's own "
                       f"partial derivatives (a complex step), friction left out: largest relative difference "
