@@ -198,3 +198,36 @@ def test_drakes_autodiff_route_and_its_refusal():
     assert ideal["B_rel_err_exact"] == pytest.approx(0.25, abs=0.02)
     refused = drake_autodiff_along("drake-contact", DEFAULT, count=3)
     assert "query input port" in refused["refused"] and "A_rel_err" not in refused
+
+
+def test_a_difference_is_put_down_to_the_terms_that_make_it():
+    """The attribution (a change of scale of each term of M q_ddot + C + G + D = Q, fitted to the difference at
+    every state): a 5 % heavier frame on the clamped rig is G[phi] +5 % and M[phi,phi] +3.75 % (mf rf^2 of
+    If + mf rf^2), as the parameters say; the flipped damping is D[phi] -200 %; the published model's sin^2 phi
+    is no change of scale, and said so."""
+    heavy = DEFAULT.replace(plant={"mf": 1.05 * DEFAULT.plant.mf})
+    p = DEFAULT.plant
+    r = al.along_simulator("mujoco", "fig14-clamped-30deg", DEFAULT, sim_params=heavy, count=6)
+    found = {a["term"]: a["relative_change"] for a in r["attribution"]}
+    assert set(found) == {"G[phi]", "M[phi,phi]"}
+    assert found["G[phi]"] == pytest.approx(0.05, abs=0.005)
+    assert found["M[phi,phi]"] == pytest.approx(0.05 * p.mf * p.rf**2 / (p.If + p.mf * p.rf**2), abs=0.005)
+    paper = al.along_simulator("paper", "fig14-clamped-30deg", DEFAULT, count=6)["attribution"]
+    assert paper[0]["term"] is None and "shape" in paper[0]["why"]
+
+
+def test_the_flipped_damping_is_put_down_to_d_phi(monkeypatch):
+    monkeypatch.setitem(SIMULATORS, "flipped", SimulatorSpec(
+        "flipped", f"{__name__}:_FlippedDamping", "flipped", tags=frozenset({"analytic", "consistent"}), order=4))
+    found = {a["term"]: a["relative_change"]
+             for a in al.along_simulator("flipped", "fig14-clamped-30deg", DEFAULT, count=6)["attribution"]}
+    assert list(found) == ["D[phi]"] and found["D[phi]"] == pytest.approx(-2.0, rel=1e-2)  # (linearised: -2.004)
+
+
+def test_the_scaled_equations_are_the_models_own():
+    from unicycle_xval.core.dynamics import AnalyticModel
+
+    model = AnalyticModel(DEFAULT.plant, "lagrange")
+    acc = al.scaled_acc(model, {})
+    for args in ((0.4, -2.0, 1.5, 7.0, True, False), (0.4, -2.0, 1.5, 7.0, False, False), (-0.3, 0.0, 2.0, 3.0, False, True)):
+        assert np.allclose(np.real(acc(*args)), model._acc(*args), rtol=1e-14, atol=1e-14)

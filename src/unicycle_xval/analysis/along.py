@@ -73,15 +73,48 @@ def _mine(case: Case, y) -> np.ndarray:
     return np.array([y[1], y[3]]) if case.clamped else np.array(y)
 
 
-def exact_jacobian(params: Params, case: Case, x: np.ndarray, tau: float) -> tuple[np.ndarray, np.ndarray]:
+#: the terms of ``M q_ddot + C + G + D = Q`` a difference along the trajectory is put down to (the trajectory
+#: diagnosis's names; lagrange's C[phi] and G[theta] are zero), each relative to the torque's Q: scaling every
+#: term and Q alike leaves the motion as it is, so Q is the unit and not a term of the fit
+TERMS = ("M[theta,theta]", "M[theta,phi]", "M[phi,phi]", "C[theta]", "G[phi]", "D[theta]", "D[phi]")
+#: the relative change of a term whose effect on the map is the attribution's unit
+TERM_STEP = 1e-4
+#: the share of an engine's difference (rows over their bars, squared) a change of scale of the terms must explain
+EXPLAINED = 0.998
+
+
+def scaled_acc(model: AnalyticModel, scale: Mapping[str, float]):
+    """lagrange's ``_acc`` (complex-safe) with each term of :data:`TERMS` multiplied by ``scale[term]`` (1 when
+    absent): a term's value and its partial derivatives together (``tests/test_along.py``: with no scale it is
+    ``_acc`` to round-off)."""
+    p, f = model.plant, (lambda term: scale.get(term, 1.0))
+
+    def acc(phi, td, pd, tau, motor, clamped):
+        s, c = cmath.sin(phi), cmath.cos(phi)
+        m22 = model._m22(c) * f("M[phi,phi]")
+        r2 = f("Q") * tau + f("G[phi]") * model._grav * s - f("D[phi]") * p.mu_phi * pd
+        if clamped:
+            return 0.0, r2 / m22
+        m11, m12 = model._m11 * f("M[theta,theta]"), model._a * c * f("M[theta,phi]")
+        r1 = (-f("Q") * tau if motor else 0.0) + f("C[theta]") * model._a * pd * pd * s - f("D[theta]") * p.mu_theta * td
+        det = m11 * m22 - m12 * m12
+        return (m22 * r1 - m12 * r2) / det, (m11 * r2 - m12 * r1) / det
+    return acc
+
+
+def exact_jacobian(params: Params, case: Case, x: np.ndarray, tau: float, *,
+                   scale: Mapping[str, float] | None = None) -> tuple[np.ndarray, np.ndarray]:
     """(A, B) of lagrange's one-interval RK4 map at state ``x`` (the case's coordinates) and torque ``tau``, by a
-    complex step through the map itself."""
+    complex step through the map itself (``scale``: with the terms scaled, :func:`scaled_acc`)."""
     with make_plant("lagrange", params) as plant:
         h, n = plant.params.controller.dt / plant.substeps, plant.substeps
     model = AnalyticModel(params.plant, "lagrange")
 
-    def acc(phi, td, pd, t, motor, clamped):
-        return model._acc(phi, td, pd, t, motor, clamped, sin=cmath.sin, cos=cmath.cos)
+    if scale:
+        acc = scaled_acc(model, scale)
+    else:
+        def acc(phi, td, pd, t, motor, clamped):
+            return model._acc(phi, td, pd, t, motor, clamped, sin=cmath.sin, cos=cmath.cos)
 
     motor = case.actuation == "motor" and not case.clamped
 
@@ -175,6 +208,7 @@ def along_simulator(name: str, scenario: str | Scenario, params: Params, *, sim_
     seconds = time.perf_counter() - t0
     worst_a, worst_b = np.zeros(case.n), np.zeros(2)
     at_a, at_b = np.zeros(case.n), np.zeros(2)
+    kept: list[tuple] = []
     for k in idx:
         x, tau = _mine(case, ref.state[k]), _torque(float(ref.tau[k]), params)
         A_ref, B_ref = exact_jacobian(params, case, x, tau)
@@ -189,6 +223,7 @@ def along_simulator(name: str, scenario: str | Scenario, params: Params, *, sim_
         a_bar = np.minimum(FACTOR * sum(p[0] for p in parts) + FLOOR, CEILING)
         b_bar = np.minimum(FACTOR * sum(p[1] for p in parts) + FLOOR, CEILING)
         t = float(ref.t[k])
+        kept.append((x, tau, A - A_ref, B - B_ref, A_ref, B_ref, a_bar, b_bar))
         rows.append({"t_s": t, "tau_Nm": tau, "A_row_err": a_err.tolist(), "B_block_err": b_err.tolist(),
                      "A_bar": a_bar.tolist(), "B_bar": b_bar.tolist()})
         for worst, at, err, bar in ((worst_a, at_a, a_err, a_bar), (worst_b, at_b, b_err, b_bar)):
@@ -204,7 +239,53 @@ def along_simulator(name: str, scenario: str | Scenario, params: Params, *, sim_
             "B_worst_err_over_bar": worst_b.tolist(), "B_worst_at_t_s": at_b.tolist(),
             "worst_err_over_bar": float(max(worst_a.max(), worst_b.max())),
             "verdict": verdict, "expected": expected, "expected_why": why, "as_expected": verdict == expected,
-            "points": rows}
+            "attribution": attribute(params, case, kept) if verdict == "flagged" else [], "points": rows}
+
+
+def _normalised(case: Case, params: Params, dA, dB, A_ref, B_ref, a_bar, b_bar) -> np.ndarray:
+    """A difference of the map as the errors measure it (each row of A in the dimensionless coordinates against
+    its change over the interval, B's blocks against the reference's), each row over its bar: one vector."""
+    from .linear import _scales
+
+    s = _scales(case, params)
+    S, Si = np.diag(1.0 / s), np.diag(s)
+    inc = np.maximum(np.linalg.norm(S @ (A_ref - np.eye(case.n)) @ Si, axis=1), 1e-300)
+    a = (S @ dA @ Si) / (inc * a_bar)[:, None]
+    b = np.concatenate([dB[m] / (max(float(np.linalg.norm(B_ref[m])), 1e-300) * bar)
+                        for m, bar in zip((~case.rate_mask, case.rate_mask), b_bar)])
+    return np.concatenate([a.ravel(), b])
+
+
+def attribute(params: Params, case: Case, kept: Sequence[tuple]) -> list[dict[str, Any]]:
+    """Which terms' values and partial derivatives the difference is: the relative change of each term of
+    :data:`TERMS` (scaled in a copy of the model's equations, :func:`scaled_acc`) whose effect on the exact map
+    best explains the engine's difference at every state, by least squares on the rows each over its bar (so the
+    engine's own integration error, under its bar, weighs little). The terms whose change exceeds 0.5 %, largest
+    first, with the share of the difference the fit explains."""
+    terms = [t for t in TERMS if not (case.clamped and ("theta" in t))]
+    residual, columns = [], {t: [] for t in terms}
+    for x, tau, dA, dB, A_ref, B_ref, a_bar, b_bar in kept:
+        residual.append(_normalised(case, params, dA, dB, A_ref, B_ref, a_bar, b_bar))
+        for t in terms:
+            At, Bt = exact_jacobian(params, case, x, tau, scale={t: 1.0 + TERM_STEP})
+            columns[t].append(_normalised(case, params, (At - A_ref) / TERM_STEP, (Bt - B_ref) / TERM_STEP, A_ref,
+                                          B_ref, a_bar, b_bar))
+    r = np.concatenate(residual)
+    S = np.column_stack([np.concatenate(columns[t]) for t in terms])
+    eps, *_ = np.linalg.lstsq(S, r, rcond=None)
+    explained = 1.0 - float(np.sum((r - S @ eps) ** 2) / max(float(np.sum(r**2)), 1e-300))
+    # A change of scale of the terms explains an engine's difference but for its integration error, which is under
+    # its bar (a third of it in the first-order engines): (1/3 / the difference over its bar)^2 unexplained, 0.1 %
+    # for a difference 10 x its bar (a 5 % heavier frame: 10-1e5 x; 0.11 % left in Drake's fig7 fall, 0.0 % on the
+    # clamped rig). A difference of shape leaves more (the published model's sin^2 phi: 0.35 % on fig8, 90 % on
+    # fig14). A weakly excited term (C[theta] = -mf rw rf phi_dot^2 sin phi, small on most states) is fitted loosely.
+    if explained < EXPLAINED:
+        return [{"term": None, "relative_change": None, "explained": explained,
+                 "why": f"no change of scale of the terms explains it (the fit leaves {1 - explained:.2%}): a "
+                        "difference of their shape, as the published model's sin^2(phi) in M[phi,phi]"}]
+    out = [{"term": t, "relative_change": float(e), "explained": explained} for t, e in zip(terms, eps)
+           if abs(e) > 5e-3]
+    return sorted(out, key=lambda d: -abs(d["relative_change"]))
 
 
 def along(names: Sequence[str], params: Params, *, scenario_names: Sequence[str] | None = None,

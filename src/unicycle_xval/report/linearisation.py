@@ -441,4 +441,17 @@ def _along(entries: Sequence[Mapping[str, Any]]) -> list[str]:
     why = {e["expected_why"] for e in entries if e.get("expected") == "flagged"}
     if why:
         lines += ["", "Expected flagged: " + "; ".join(sorted(why)) + "."]
+    said = []
+    for e in entries:
+        parts = e.get("attribution") or []
+        if not parts:
+            continue
+        if parts[0]["term"] is None:
+            said.append(f"`{e['simulator']}` on `{e['scenario']}`: {parts[0]['why']}")
+        else:
+            said.append(f"`{e['simulator']}` on `{e['scenario']}`: " + ", ".join(
+                f"{a['term']} {a['relative_change']:+.1%}" for a in parts[:4]))
+    if said:
+        lines += ["", "What each flagged difference is, as a change of scale of the terms of M q_ddot + C + G + D = Q "
+                      "(their values and partial derivatives) fitted at every state:", ""] + [f"- {s}" for s in said]
     return lines + [""]
