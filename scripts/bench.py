@@ -12,6 +12,9 @@
 6. The default run's time accounted for (its ``timings.json``: the references, the pairs' runs, error estimates,
    judging and diagnosis summed over the workers, the claims, the report), against its physical floor, the
    simulators' own runs divided over the workers (target <= 1.25x). ``--only split`` runs just this one.
+7. The cost of one interval's Jacobian along the trajectory, each engine's own route against the plant contract's
+   central differences of the same model, side by side at the same states (MuJoCo's mjd_transitionFD, Drake's
+   AutoDiffXd; Pinocchio's continuous derivatives against the analytic model's). ``--only jacobians``.
 
 Figures 1 and 2 are medians of ``--repeats`` runs, A and B interleaved so that machine noise hits both alike;
 figure 3 is the median of ``--repeats // 2`` whole runs; figure 4 times one parallel and one serial sweep.
@@ -161,8 +164,16 @@ def main() -> int:
     p.add_argument("--sweep-points", type=int, default=80)
     p.add_argument("--workers", type=int, default=os.cpu_count() or 1)
     p.add_argument("--out", default="reports/bench.json")
-    p.add_argument("--only", choices=("split",), help="split: only the default run's time accounted for")
+    p.add_argument("--only", choices=("split", "jacobians"),
+                   help="split: only the default run's time accounted for; jacobians: only the Jacobians' cost")
     args = p.parse_args()
+    if args.only == "jacobians":
+        r = jacobian_costs()
+        _print_jacobians(r)
+        out = Path(args.out)
+        out.parent.mkdir(parents=True, exist_ok=True)
+        out.write_text(json.dumps({"jacobians": r, "versions": package_versions()}, indent=2) + "\n")
+        return 0
     if args.only == "split":
         r = default_run_split(args.workers)
         _print_split(r)
@@ -187,6 +198,8 @@ def main() -> int:
     results["sweep"] = sweep_scaling(args.sweep_points, args.workers)
     print(f"the default run on {args.workers} workers, its time accounted for", file=sys.stderr)
     results["default_run_split"] = default_run_split(args.workers)
+    print("one interval's Jacobian: each engine's own route against the plant contract", file=sys.stderr)
+    results["jacobians"] = jacobian_costs()
 
     print(f"\n{'figure':52s} {'ratio':>8s} {'target':>8s}")
     for name, r in results["harness_overhead"].items():
@@ -205,11 +218,44 @@ def main() -> int:
     print(f"{'sweep parallel efficiency on ' + str(r['workers']) + ' processes':52s} {r['efficiency']:7.1%} "
           f"{'>= 80%':>8s}   ({r['serial_runs_per_s']:.1f} vs {r['parallel_runs_per_s']:.1f} runs/s)")
     _print_split(results["default_run_split"])
+    _print_jacobians(results["jacobians"])
     out = Path(args.out)
     out.parent.mkdir(parents=True, exist_ok=True)
     out.write_text(json.dumps(results, indent=2) + "\n")
     print(f"wrote {out}", file=sys.stderr)
     return 0
+
+
+def jacobian_costs(states: int = 6) -> list[dict[str, Any]]:
+    """Each engine route's cost per interval Jacobian beside the plant contract's, at the same states along
+    fig8-closed-loop-motor (:mod:`unicycle_xval.analysis.routes`), and its agreement."""
+    from unicycle_xval.analysis import routes
+
+    out = []
+    for name, call in (("mujoco", lambda: routes.mujoco_transition_along("mujoco", DEFAULT, count=states)),
+                       ("drake", lambda: routes.drake_autodiff_along("drake", DEFAULT, count=states)),
+                       ("pinocchio", lambda: routes.pinocchio_along(DEFAULT, count=states))):
+        try:
+            r = call()
+        except ImportError as exc:
+            out.append({"engine": name, "error": str(exc)})
+            continue
+        contract = r.get("contract_s_per_jacobian", r.get("reference_s_per_jacobian"))
+        out.append({"engine": name, "route": r["route"], "route_s": r["engine_s_per_jacobian"],
+                    "baseline_s": contract, "ratio": r["engine_s_per_jacobian"] / contract,
+                    "baseline": "plant contract" if "contract_s_per_jacobian" in r else "analytic complex step",
+                    "rel_err": r.get("A_rel_err", r.get("rel_err"))})
+    return out
+
+
+def _print_jacobians(rows: list[dict[str, Any]]) -> None:
+    print("\none interval's Jacobian along fig8-closed-loop-motor: each engine's own route / its baseline")
+    for r in rows:
+        if "error" in r:
+            print(f"  {r['engine']:10s} not run: {r['error']}")
+            continue
+        print(f"  {r['engine']:10s} {r['ratio']:6.2f}x  ({r['route_s'] * 1e3:.2f} ms vs {r['baseline_s'] * 1e3:.2f} ms "
+              f"{r['baseline']}; agreement {r['rel_err']:.1e})  {r['route']}")
 
 
 def _print_split(r: dict[str, Any]) -> None:
