@@ -306,6 +306,21 @@ def _linearise_task(name: str, params: Params) -> dict[str, Any]:
 TRANSITION_EPS = {"upright": 1e-6, "hanging": 1e-5}
 
 
+def minimal_coordinates(nv: int, dof: Sequence[int], rw: float) -> tuple[np.ndarray, np.ndarray]:
+    """(J, P) between MuJoCo's full state (qpos, qvel of ``nv`` dofs; ``dof`` the dof of slide_x, pitch and
+    wheel_hinge) and (theta, phi, theta_dot, phi_dot): J the rolling Jacobian in (the perturbations the plant
+    contract applies), P the plant's observation out (theta = pitch + wheel_hinge, phi = pitch)."""
+    from ..engines import planar
+
+    Jr = np.zeros((nv, 2))
+    Jr[list(dof)] = planar.rolling_jacobian(rw, ("slide_x", "pitch", "wheel_hinge"))
+    J = np.block([[Jr, np.zeros((nv, 2))], [np.zeros((nv, 2)), Jr]])
+    L = np.zeros((2, nv))
+    L[0, dof[1]] = L[0, dof[2]] = 1.0  # theta = pitch + wheel_hinge
+    L[1, dof[1]] = 1.0  # phi = pitch
+    return J, np.block([[L, np.zeros((2, nv))], [np.zeros((2, nv)), L]])
+
+
 def mujoco_transition_check(simulator: str, params: Params, *, equilibrium: str = "upright",
                             eps: float | None = None) -> dict[str, Any]:
     """``mujoco.mjd_transitionFD`` against the plant-contract linearisation, on the same MuJoCo model with the
@@ -321,8 +336,6 @@ def mujoco_transition_check(simulator: str, params: Params, *, equilibrium: str 
     map's eigenvalues, not in the minimal one.
     """
     import mujoco
-
-    from ..engines import planar
 
     case = CASES["free-motor"]
     phi0 = EQUILIBRIA[equilibrium]
@@ -343,13 +356,7 @@ def mujoco_transition_check(simulator: str, params: Params, *, equilibrium: str 
         A_int = steps[n]
         B_int = sum(steps[k] for k in range(n)) @ Bf[:, int(m.actuator("hub_motor").id)]
         rw = float(plant.rw)
-    Jr = np.zeros((nv, 2))
-    Jr[dof] = planar.rolling_jacobian(rw, joints)
-    J = np.block([[Jr, np.zeros((nv, 2))], [np.zeros((nv, 2)), Jr]])
-    L = np.zeros((2, nv))
-    L[0, dof[1]] = L[0, dof[2]] = 1.0  # theta = pitch + wheel_hinge
-    L[1, dof[1]] = 1.0  # phi = pitch
-    P = np.block([[L, np.zeros((2, nv))], [np.zeros((2, nv)), L]])
+    J, P = minimal_coordinates(nv, dof, rw)
     A_min, B_min = P @ A_int @ J, P @ B_int  # P's rows are (theta, phi, theta_dot, phi_dot) already
     a_err, b_err = row_errors(A_min, B_min, A_fd, B_fd, case, params)
     full = np.linalg.eigvals(A_int)

@@ -25,7 +25,7 @@ from ..core.params import Params
 from ..core.scenarios import SCENARIOS
 from ..core.simulators import make_plant
 from .along import _torque, exact_jacobian, states
-from .jacobians import finite_difference_at, perturbation
+from .jacobians import finite_difference_at, minimal_coordinates, perturbation
 from .linear import CASES, row_errors, smooth
 
 #: mjd_transitionFD's perturbation away from equilibrium (as at the upright one: well under solimp's 1 mm width)
@@ -34,38 +34,33 @@ TRANSITION_EPS = 1e-6
 SCENARIOS_MOTOR = ("fig8-closed-loop-motor",)
 
 
+def _setup(scenario: str, params: Params):
+    """(the viscous parameters, the free-motor case, the reference trajectory) of a route on ``scenario``, which
+    must be the free wheel under motor actuation (the hub motor is the engines' actuator)."""
+    sc = SCENARIOS[scenario]
+    if sc.clamped or sc.actuation != "motor":
+        raise ValueError(f"{scenario}: the engines' routes need the free wheel under motor actuation")
+    params = smooth(params)
+    with make_plant("lagrange", params) as ref_plant:
+        return params, CASES["free-motor"], simulate(ref_plant, sc, params)
+
+
 def mujoco_transition_along(simulator: str, params: Params, *, scenario: str = "fig8-closed-loop-motor",
                             count: int = 6, centred: bool = True, eps: float = TRANSITION_EPS) -> dict[str, Any]:
     """mjd_transitionFD's interval Jacobians at ``count`` states along ``scenario``'s reference trajectory against
     the plant contract's central differences of the same model; the largest row errors and each route's cost."""
     import mujoco
 
-    from ..engines import planar
-
-    sc = SCENARIOS[scenario]
-    if sc.clamped or sc.actuation != "motor":
-        raise ValueError(f"{scenario}: mjd_transitionFD's route needs the free wheel under motor actuation")
-    params = smooth(params)
-    case = CASES["free-motor"]
-    with make_plant("lagrange", params) as ref_plant:
-        ref = simulate(ref_plant, sc, params)
+    params, case, ref = _setup(scenario, params)
     delta = perturbation(simulator)
     worst_a, worst_b = np.zeros(case.n), np.zeros(2)
     exact_a, exact_b = np.zeros(case.n), np.zeros(2)
     t_contract = t_engine = 0.0
     with make_plant(simulator, params, integrator="implicitfast") as plant:
         m, d = plant.model, plant.data
-        joints = ("slide_x", "pitch", "wheel_hinge")
-        dof = [int(m.joint(j).dofadr[0]) for j in joints]
+        dof = [int(m.joint(j).dofadr[0]) for j in ("slide_x", "pitch", "wheel_hinge")]
         nv, n, act = m.nv, plant.substeps, int(m.actuator("hub_motor").id)
-        rw = float(plant.rw)
-        Jr = np.zeros((nv, 2))
-        Jr[dof] = planar.rolling_jacobian(rw, joints)
-        J = np.block([[Jr, np.zeros((nv, 2))], [np.zeros((nv, 2)), Jr]])
-        L = np.zeros((2, nv))
-        L[0, dof[1]] = L[0, dof[2]] = 1.0  # theta = pitch + wheel_hinge
-        L[1, dof[1]] = 1.0  # phi = pitch
-        P = np.block([[L, np.zeros((2, nv))], [np.zeros((2, nv)), L]])
+        J, P = minimal_coordinates(nv, dof, float(plant.rw))
         size = 2 * nv + m.na
         for k in states(ref, count):
             x, tau = np.array(ref.state[k]), _torque(float(ref.tau[k]), params)
@@ -142,12 +137,7 @@ def pinocchio_along(params: Params, *, scenario: str = "fig8-closed-loop-motor",
     from ..engines.pinocchio_terms import load
     from ..engines.urdf import urdf_text
 
-    sc = SCENARIOS[scenario]
-    if sc.clamped or sc.actuation != "motor":
-        raise ValueError(f"{scenario}: the route is the free wheel under motor actuation")
-    params = smooth(params).replace(plant={"mu_phi": 0.0, "mu_theta": 0.0})
-    with make_plant("lagrange", params) as ref_plant:
-        ref = simulate(ref_plant, sc, params)
+    params, _, ref = _setup(scenario, params.replace(plant={"mu_phi": 0.0, "mu_theta": 0.0}))
     fd, file = tempfile.mkstemp(prefix="unicycle-", suffix=".urdf")
     try:
         with os.fdopen(fd, "w", encoding="utf-8") as fh:
@@ -204,13 +194,7 @@ def drake_autodiff_along(simulator: str, params: Params, *, scenario: str = "fig
     under ``"refused"``."""
     from pydrake.autodiffutils import AutoDiffXd, ExtractGradient, InitializeAutoDiff
 
-    sc = SCENARIOS[scenario]
-    if sc.clamped or sc.actuation != "motor":
-        raise ValueError(f"{scenario}: the route is the free wheel under motor actuation")
-    params = smooth(params)
-    case = CASES["free-motor"]
-    with make_plant("lagrange", params) as ref_plant:
-        ref = simulate(ref_plant, sc, params)
+    params, case, ref = _setup(scenario, params)
     delta = perturbation(simulator)
     worst_a, worst_b = np.zeros(case.n), np.zeros(2)
     exact_a, exact_b = np.zeros(case.n), np.zeros(2)
