@@ -130,3 +130,22 @@ def test_bad_input_is_one_line_and_writes_nothing(tmp_path, capsys, args, says):
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and says in err[0], err
     assert not (tmp_path / "o").exists()
+
+
+def test_an_engine_that_refuses_the_unicycle_is_a_result(monkeypatch):
+    """An engine whose plant cannot be built on these parameters gets one failed point with the reason; the other
+    engines are measured as usual."""
+    from unicycle_xval.engines import pymunk as pm
+
+    def refuse(self):
+        raise ValueError("a deliberate refusal")
+
+    monkeypatch.setattr(pm.PymunkPlant, "_build", refuse)
+    sc = dataclasses.replace(SCENARIOS[SCENARIO], duration_s=DURATION)
+    (study,) = wp.run(["pymunk", "lagrange"], [sc], DEFAULT)
+    (bad,) = study.points["pymunk"]
+    assert bad.failed == "ValueError: a deliberate refusal" and bad.setting.chosen
+    assert all(p.failed is None for p in study.points["lagrange"])
+    md = wp.to_markdown([study], phi_deg=0.01, x_mm=0.1, command="test")
+    assert "| pymunk | failed: ValueError: a deliberate refusal |" in md
+    json.dumps(wp.to_json([study], phi_deg=0.01, x_mm=0.1), allow_nan=False)  # valid JSON: no NaN

@@ -13,7 +13,7 @@ from typing import Sequence
 from ..core import atomic
 from ..core.params import ParameterError, load_params
 from ..core.scenarios import SCENARIOS, inapplicable
-from ..core.simulators import SIMULATORS, available
+from ..core.simulators import SIMULATORS, available, make_plant
 from ..studies import workprecision as wp
 from .common import BadInput, Parser, check_names, positive_duration
 
@@ -50,6 +50,10 @@ def main(argv: Sequence[str] | None = None, prog: str = "work_precision.py") -> 
                 raise BadInput(f"--simulator {name}: {why}")
         chosen = check_names("scenario", args.scenario or ["fig8-closed-loop"], list(SCENARIOS))
         params = load_params(args.params)
+        try:  # the exact reference must resolve the unicycle (a plant too stiff for it is refused, with why)
+            make_plant("lagrange", params).close()
+        except ValueError as exc:
+            raise BadInput(f"--params: the reference cannot run this unicycle: {exc}") from None
         if args.duration is not None:
             positive_duration("--duration", args.duration)
         for flag, value in (("--target-phi-deg", args.target_phi_deg), ("--target-x-mm", args.target_x_mm)):
@@ -81,12 +85,13 @@ def main(argv: Sequence[str] | None = None, prog: str = "work_precision.py") -> 
     targets = {"phi_deg": args.target_phi_deg, "x_mm": args.target_x_mm}
     command = " ".join(["unicycle-xval work-precision", *(argv if argv is not None else sys.argv[1:])])
     wp.plot(studies, out / "work-precision.png", **targets)
-    atomic.write_text(out / "work-precision.json", json.dumps(wp.to_json(studies, **targets), indent=2) + "\n")
+    atomic.write_text(out / "work-precision.json",
+                      json.dumps(wp.to_json(studies, **targets), indent=2, allow_nan=False) + "\n")
     atomic.write_text(out / "work-precision.md", wp.to_markdown(studies, command=command, **targets))
     for st in studies:
         for name, points in st.points.items():
             best = wp.cheapest(points, phi_deg=args.target_phi_deg, x_mm=args.target_x_mm)
-            print(f"{st.scenario.name:22s} {name:16s} cheapest within the targets: {wp._setting(best)}"
+            print(f"{st.scenario.name:22s} {name:16s} cheapest within the targets: {wp.describe_setting(best)}"
                   + (f" ({best.cost_s_per_s:.3g} s/s)" if best else ""))
     if not args.quiet:
         print(f"wrote {out / 'work-precision.png'}, .json, .md", file=sys.stderr)

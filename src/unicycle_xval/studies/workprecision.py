@@ -122,7 +122,7 @@ class Point:
     def to_json(self) -> dict[str, Any]:
         s = self.setting
         finite = lambda v: None if not math.isfinite(v) else v  # noqa: E731 - JSON has no NaN
-        return {"simulator": s.simulator, "axis": s.axis, "value": s.value, "chosen": s.chosen,
+        return {"simulator": s.simulator, "axis": s.axis, "value": finite(s.value), "chosen": s.chosen,
                 "max_abs_phi_err_deg": finite(self.max_abs_phi_err_deg),
                 "max_abs_x_err_mm": finite(self.max_abs_x_err_mm), "cost_s_per_s": finite(self.cost_s_per_s),
                 "failed": self.failed}
@@ -179,8 +179,14 @@ def run(names: Sequence[str], scenarios: Sequence[Scenario], params: Params, *, 
         for name in names:
             if progress:
                 progress(f"{sc.name} / {name}")
-            warm_up(name, sc, params)
-            study.points[name] = [measure(s, sc, params, ref, repeat=repeat) for s in axes(name, sc.params_for(params))]
+            try:
+                settings = axes(name, sc.params_for(params))
+                warm_up(name, sc, params)
+            except Exception as exc:  # noqa: BLE001 - the engine refuses this unicycle: a result, said per engine
+                why = f"{type(exc).__name__}: {' '.join(str(exc).split())}"[:300]
+                study.points[name] = [Point(Setting(name, "timestep", math.nan, {}, True), failed=why)]
+                continue
+            study.points[name] = [measure(s, sc, params, ref, repeat=repeat) for s in settings]
         studies.append(study)
     return studies
 
@@ -191,8 +197,8 @@ def cheapest(points: Sequence[Point], *, phi_deg: float = TARGET_PHI_DEG, x_mm: 
     return min(good, key=lambda p: p.cost_s_per_s) if good else None
 
 
-__all__ = ["KNOBS", "Point", "Setting", "Study", "TARGET_PHI_DEG", "TARGET_X_MM", "axes", "cheapest", "measure",
-           "reference", "run", "simulators", "warm_up"]
+__all__ = ["KNOBS", "Point", "Setting", "Study", "TARGET_PHI_DEG", "TARGET_X_MM", "axes", "cheapest",
+           "describe_setting", "measure", "reference", "run", "simulators", "warm_up"]
 
 
 # --- the outputs -------------------------------------------------------------------------------------------------
@@ -214,7 +220,7 @@ def to_json(studies: Sequence[Study], *, phi_deg: float, x_mm: float) -> dict[st
     return out
 
 
-def _setting(p: Point | None) -> str:
+def describe_setting(p: Point | None) -> str:
     if p is None:
         return "none in range"
     s = p.setting
@@ -241,16 +247,16 @@ def to_markdown(studies: Sequence[Study], *, phi_deg: float, x_mm: float, comman
             if chosen is None or chosen.failed:
                 mine = ["failed: " + (chosen.failed if chosen else "no run"), "", "", ""]
             else:
-                mine = [_setting(chosen), f"{chosen.max_abs_phi_err_deg:.2e}", f"{chosen.max_abs_x_err_mm:.2e}",
+                mine = [describe_setting(chosen), f"{chosen.max_abs_phi_err_deg:.2e}", f"{chosen.max_abs_x_err_mm:.2e}",
                         f"{chosen.cost_s_per_s:.3g}"]
             ratio = (f"{best.cost_s_per_s / chosen.cost_s_per_s:.2f}"
                      if best is not None and chosen is not None and not chosen.failed else "")
-            lines.append(f"| {name} | " + " | ".join(mine) + f" | {_setting(best)} | "
+            lines.append(f"| {name} | " + " | ".join(mine) + f" | {describe_setting(best)} | "
                          + (f"{best.cost_s_per_s:.3g}" if best else "") + f" | {ratio} |")
         failed = [p for points in st.points.values() for p in points if p.failed]
         if failed:
             lines += ["", "Settings with no result: " + "; ".join(
-                f"{p.setting.simulator} {_setting(p)}: {p.failed}" for p in failed) + "."]
+                f"{p.setting.simulator} {describe_setting(p)}: {p.failed}" for p in failed) + "."]
         lines.append("")
     return "\n".join(lines)
 
