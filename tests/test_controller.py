@@ -177,3 +177,24 @@ def test_lqr_runs_the_free_motor_scenarios_and_refuses_the_others():
     with make_plant("lagrange", DEFAULT) as plant:
         traj = simulate(plant, sc, DEFAULT)
     assert abs(traj.phi[-1]) < math.radians(0.5)  # LQR brings the frame back upright
+
+
+def test_a_run_can_stop_at_a_sample_and_keeps_what_ran():
+    """``simulate(..., stop=...)``: the run ends at the first sample the predicate is true of, and what it kept is
+    the full run's beginning, bit for bit (the recovery criterion stops a run once the frame has fallen)."""
+    import math
+
+    import numpy as np
+
+    from unicycle_xval.core.loop import simulate
+    from unicycle_xval.core.params import DEFAULT
+    from unicycle_xval.core.scenarios import SCENARIOS
+    from unicycle_xval.core.simulators import make_plant
+
+    sc = SCENARIOS["fig7-open-loop"]  # the open-loop fall from 30 deg
+    with make_plant("lagrange", DEFAULT) as plant:
+        full = simulate(plant, sc, DEFAULT)
+        cut = simulate(plant, sc, DEFAULT, stop=lambda phi: abs(phi) >= math.radians(60.0))
+    k = int(np.argmax(np.abs(full.phi) >= math.radians(60.0)))
+    assert 0 < k < len(full) - 1 and len(cut) == k + 1
+    assert np.array_equal(cut.state, full.state[: k + 1]) and np.array_equal(cut.t, full.t[: k + 1])

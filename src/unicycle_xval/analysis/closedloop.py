@@ -255,7 +255,7 @@ def recovery_run(params: Params, case: str | Case, phi0: float, *, duration_s: f
                         actuation=case.actuation, duration_s=duration_s)
     with make_plant("lagrange", params) as plant:  # a plant the reference cannot resolve: its ValueError, raised
         try:
-            phi = simulate(plant, scenario, params).phi
+            phi = simulate(plant, scenario, params, stop=lambda p: abs(p) >= FALLEN_RAD).phi
         except (SimulationFailed, ValueError):
             return False, None
     return recovered(phi, phi0), phi

@@ -41,7 +41,8 @@ def _failure(plant: Plant, scenario: Scenario, t: float, state: np.ndarray, x: f
 
 
 def simulate(plant: Plant, scenario: Scenario, params: Params,
-             progress: Callable[[float, float], None] | None = None, *, controller: Any = None) -> Trajectory:
+             progress: Callable[[float, float], None] | None = None, *, controller: Any = None,
+             stop: Callable[[float], bool] | None = None) -> Trajectory:
     """Run ``scenario`` on ``plant`` under its controller (:mod:`unicycle_xval.core.controller`: by default the discrete
     PD loop of ``params.controller``), or u = 0 open loop.
 
@@ -50,6 +51,8 @@ def simulate(plant: Plant, scenario: Scenario, params: Params,
     Raises :class:`SimulationFailed` as soon as the state is non-finite or leaves :data:`SANE_LIMITS`.
     ``progress(t, duration)`` [s], if given, is called at every tenth of the run. ``controller``: an instance to
     run instead of the scenario's (a closed-loop scenario's; e.g. an LQR designed from one engine's Jacobians).
+    ``stop(phi)``: end the run at the first sample whose pitch [rad] it is true of (that sample the last kept; e.g.
+    a recovery run once the frame has fallen: nothing after it can change the verdict).
     """
     ctrl_params = params.controller
     n = scenario.samples(ctrl_params.rate_hz)
@@ -102,8 +105,10 @@ def simulate(plant: Plant, scenario: Scenario, params: Params,
             u_k, tau_k = controller.update(sensed)
         us.append(u_k)
         taus.append(tau_k)
+        if stop is not None and stop(ph):
+            break  # this sample is the run's last
         if k < n:
             plant.advance(tau_k)
-    return Trajectory(t=np.arange(n + 1) * h, state=np.array(rows, dtype=float), x=np.array(xs, dtype=float),
+    return Trajectory(t=np.arange(len(rows)) * h, state=np.array(rows, dtype=float), x=np.array(xs, dtype=float),
                       u=np.array(us, dtype=float), tau=np.array(taus, dtype=float), scenario=scenario.name,
                       simulator=plant.name, diagnostics={k: np.array(v, dtype=float) for k, v in diags.items()})
