@@ -13,7 +13,6 @@ import pytest
 from unicycle_xval.analysis import along as al
 from unicycle_xval.analysis.linear import CASES, reference
 from unicycle_xval.cli.linearise import main
-from unicycle_xval.core.loop import simulate
 from unicycle_xval.core.params import DEFAULT
 from unicycle_xval.core.scenarios import SCENARIOS
 from unicycle_xval.core.simulators import SIMULATORS, SimulatorSpec, make_plant
@@ -99,10 +98,6 @@ def test_the_published_model_agrees_at_rest_and_is_flagged_along_its_trajectory(
     assert r["verdict"] == r["expected"] == "flagged" and r["as_expected"]
     assert r["worst_err_over_bar"] > 1e6  # at 5 deg, sin^2 phi = 0.0076 of mf rf^2: far above an RK4 map's bars
     A, B = al.exact_jacobian(DEFAULT, CASES["free-paper"], np.zeros(4), 0.0)
-    sc = SCENARIOS["small-angle-5deg"]
-    with make_plant("paper", DEFAULT) as plant:
-        ref = simulate(plant, sc, DEFAULT)
-    assert ref.state.shape[1] == 4
     # at phi = 0 the published model's map has the same derivative (its difference goes as sin^2 phi)
     with make_plant("paper", DEFAULT) as plant:
         d = 1e-6

@@ -33,6 +33,7 @@ invisible at the equilibria, is flagged all along the trajectory (measured: 4e7 
 from __future__ import annotations
 
 import cmath
+import functools
 import time
 from typing import Any, Mapping, Sequence
 
@@ -102,12 +103,18 @@ def scaled_acc(model: AnalyticModel, scale: Mapping[str, float]):
     return acc
 
 
+@functools.lru_cache(maxsize=32)
+def _rk4_steps(params: Params) -> tuple[float, int]:
+    """(sub-step [s], sub-steps per interval) of lagrange's map under ``params`` (the plant's own choice)."""
+    with make_plant("lagrange", params) as plant:
+        return plant.params.controller.dt / plant.substeps, plant.substeps
+
+
 def exact_jacobian(params: Params, case: Case, x: np.ndarray, tau: float, *,
                    scale: Mapping[str, float] | None = None) -> tuple[np.ndarray, np.ndarray]:
     """(A, B) of lagrange's one-interval RK4 map at state ``x`` (the case's coordinates) and torque ``tau``, by a
     complex step through the map itself (``scale``: with the terms scaled, :func:`scaled_acc`)."""
-    with make_plant("lagrange", params) as plant:
-        h, n = plant.params.controller.dt / plant.substeps, plant.substeps
+    h, n = _rk4_steps(params)
     model = AnalyticModel(params.plant, "lagrange")
 
     if scale:

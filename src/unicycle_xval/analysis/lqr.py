@@ -38,7 +38,13 @@ def lqr_gain(params: Params, Q: np.ndarray | None = None, R: np.ndarray | float 
     Q0, R0 = lqr_weights(params)
     Q = Q0 if Q is None else np.atleast_2d(np.asarray(Q, dtype=float))
     R = R0 if R is None else np.atleast_2d(np.asarray(R, dtype=float))
-    Bm = B[:, None]
+    return dlqr(A, B, Q, R)
+
+
+def dlqr(A: np.ndarray, B: np.ndarray, Q: np.ndarray, R: np.ndarray) -> np.ndarray:
+    """The discrete LQR gain K (1 x n, tau = -K x) of the map (A, B) with weights (Q, R), from scipy's discrete
+    Riccati solver (``LinAlgError`` when no stabilising solution exists)."""
+    Bm = np.asarray(B, dtype=float).reshape(-1, 1)
     P = scipy.linalg.solve_discrete_are(A, Bm, Q, R)
     return np.linalg.solve(R + Bm.T @ P @ Bm, Bm.T @ P @ A)
 

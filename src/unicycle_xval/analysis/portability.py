@@ -29,14 +29,13 @@ import math
 from typing import Any, Mapping
 
 import numpy as np
-import scipy.linalg
 
 from ..core.loop import SimulationFailed, simulate
 from ..core.params import Params
 from ..core.scenarios import SCENARIOS
 from ..core.simulators import make_plant
 from .closedloop import recovered, state_feedback_margins
-from .lqr import LQRController, lqr_weights
+from .lqr import LQRController, dlqr, lqr_weights
 
 #: the scenario of the nonlinear runs: the free wheel under motor actuation, the saturated start
 SCENARIO = "fig8-closed-loop-motor"
@@ -49,10 +48,7 @@ MARGINS = ("gain_margin", "gain_margin_low", "phase_margin_deg", "delay_margin_s
 
 def design(A: np.ndarray, B: np.ndarray, params: Params) -> np.ndarray:
     """The discrete LQR gain (1 x 4, tau = -K x) of the map (A, B), with :func:`lqr_weights`."""
-    Q, R = lqr_weights(params)
-    Bm = np.asarray(B, dtype=float).reshape(-1, 1)
-    P = scipy.linalg.solve_discrete_are(A, Bm, Q, R)
-    return np.linalg.solve(R + Bm.T @ P @ Bm, Bm.T @ P @ A).reshape(-1)
+    return dlqr(A, B, *lqr_weights(params)).reshape(-1)
 
 
 def _run(simulator: str, K: np.ndarray, params: Params) -> dict[str, Any]:
