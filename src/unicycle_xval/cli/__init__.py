@@ -4,7 +4,8 @@
 ``sweep`` :mod:`~unicycle_xval.cli.sweep`, ``convergence`` :mod:`~unicycle_xval.cli.convergence`, ``model-card``
 :mod:`~unicycle_xval.cli.model_card`, ``linearise`` :mod:`~unicycle_xval.cli.linearise`, ``paper-figures``
 :mod:`~unicycle_xval.cli.paperfigs`, ``fuzz``
-:mod:`~unicycle_xval.cli.fuzz`, ``work-precision`` :mod:`~unicycle_xval.cli.workprecision`.
+:mod:`~unicycle_xval.cli.fuzz`, ``work-precision`` :mod:`~unicycle_xval.cli.workprecision`, ``identify``
+:mod:`~unicycle_xval.cli.identify`.
 """
 
 from __future__ import annotations
@@ -24,6 +25,7 @@ COMMANDS: dict[str, tuple[str, str]] = {
     "linearise": (".linearise", "linearise every simulator at the equilibria: poles, margins, stability regions"),
     "paper-figures": (".paperfigs", "the paper's figures redrawn and its claims checked, into docs/paper"),
     "fuzz": (".fuzz", "fuzz the whole pipeline on drawn unicycles, controllers and scenarios (Hypothesis)"),
+    "identify": (".identify", "fit the unicycle's parameters to a log with every simulator: do the engines agree?"),
     "measure": (".measure", "measure every simulator on Table 1 and render the README tables (developers)"),
 }
 

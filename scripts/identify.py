@@ -1,0 +1,12 @@
+#!/usr/bin/env python3
+"""`unicycle-xval identify` as a script; see `--help` and the README."""
+
+import sys
+
+try:
+    from unicycle_xval.cli.identify import main
+except ModuleNotFoundError as exc:  # run from a clone without installing
+    sys.exit(f"identify.py: error: {exc}; install the project first: python -m pip install -e .")
+
+if __name__ == "__main__":
+    sys.exit(main())
