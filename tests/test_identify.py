@@ -38,9 +38,10 @@ def _log(duration=0.3, seed=1, simulator="lagrange", truth=None, **kw) -> Log:
 
 
 def _fit(log: Log, simulator="lagrange", names=NAMES, params=DEFAULT, clamped=False):
-    segs = segments(log, params, clamped=clamped)
+    actuation = "paper" if clamped else "motor"
+    segs = segments(log, params)
     unk = unknowns(params, names, log, clamped=clamped, segments=segs)
-    with Problem(simulator, params, log, unk, actuation="motor", clamped=clamped, segments=segs) as problem:
+    with Problem(simulator, params, log, unk, actuation=actuation, clamped=clamped, segments=segs) as problem:
         return fit_scipy(problem)
 
 
@@ -112,7 +113,7 @@ def test_mujocos_two_routes_give_the_same_estimates_and_intervals():
     finite differences) on one residual: the same optimum to far below the interval, the same intervals
     (mujoco.sysid.calculate_intervals against the suite's)."""
     log = _log(seed=4, simulator="mujoco")
-    segs = segments(log, DEFAULT, clamped=False)
+    segs = segments(log, DEFAULT)
     unk = unknowns(DEFAULT, NAMES, log, clamped=False, segments=segs)
     with Problem("mujoco", DEFAULT, log, unk, actuation="motor", clamped=False, segments=segs) as problem:
         a = fit_scipy(problem)
@@ -312,3 +313,50 @@ def test_the_bounds_must_contain_the_start():
     log = _log(duration=0.1)
     with pytest.raises(FitError, match="not within"):
         unknowns(DEFAULT, ["Iw"], log, clamped=False, bounds={"Iw": (0.2, 0.3)})
+
+
+def test_the_hubs_dry_friction_and_cogging_are_identified():
+    """On the clamped rig (Fig. 14) with the hub's Coulomb friction 1.0 N m and cogging 0.5 N m hidden, fitted from
+    0.5 and 0.3: both recovered within their intervals, through the plant's stick-slip stepping."""
+    hidden = {**TRUTH, "hub_coulomb_Nm": 1.0, "cogging_Nm": 0.5}
+    log = synthetic_log("lagrange", DEFAULT.replace(plant=hidden), _scenario(1.0, "fig14-clamped-30deg"),
+                        Sensors(seed=2))
+    start = DEFAULT.replace(plant={**TRUTH, "hub_coulomb_Nm": 0.5, "cogging_Nm": 0.3})
+    fit = _fit(log, names=["hub_coulomb_Nm", "cogging_Nm"], params=start, clamped=True)
+    for e in fit.estimates:
+        assert e.covers(hidden[e.name]) and e.half_width < 0.5 * hidden[e.name], e
+
+
+def test_the_fits_do_not_depend_on_the_number_of_workers(tmp_path):
+    path = tmp_path / "log.csv"
+    write_log(_log(duration=0.2, seed=12), path)
+    out = {}
+    for jobs in (1, 2):
+        assert cli(["identify", "--log", str(path), "--fit", "If,mu_phi", "--simulator", "lagrange", "--simulator",
+                    "pymunk", "--jobs", str(jobs), "--no-sysid", "--no-plots", "--quiet",
+                    "--out", str(tmp_path / str(jobs))]) == 0
+        data = json.loads((tmp_path / str(jobs) / "identify.json").read_text())
+        for fit in data["fits"].values():
+            fit.pop("seconds")
+        out[jobs] = (data["fits"], data["verdicts"])
+    assert out[1] == out[2]
+
+
+def test_a_clamped_log_confounds_the_frames_mass_and_reach_and_says_so():
+    """On the clamped rig the frame shows only mf rf (its weight's moment) and If + mf rf^2 (its inertia about
+    the axle): with If held, mf and rf move together; the fit says they are confounded, and the report tells
+    the user what to do."""
+    from unicycle_xval.studies.identify.compare import Identification
+    from unicycle_xval.studies.identify.output import blocks
+    from unicycle_xval.report.document import to_markdown
+
+    truth = DEFAULT.replace(plant={"mu_phi": 3.0})
+    log = synthetic_log("lagrange", truth, _scenario(0.5, "fig14-clamped-30deg"), Sensors(seed=3))
+    fit = _fit(log, names=["mf", "rf"], params=truth, clamped=True)
+    (a, b, c), = fit.confounded()
+    assert {a, b} == {"mf", "rf"} and c < -0.99
+    assert fit.estimate("mf").value * fit.estimate("rf").value == pytest.approx(15.0 * 0.3, rel=2e-3)
+    ident = Identification(log, truth, ["mf", "rf"], {"lagrange": fit}, {}, None, verdicts({"lagrange": fit},
+                                                                                            ["mf", "rf"]))
+    md = to_markdown(blocks(ident, command=None, figure=None), root=None)
+    assert "mf and rf are confounded" in md

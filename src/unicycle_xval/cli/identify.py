@@ -15,7 +15,7 @@ from ..studies.identify.log import LogError, read_log
 from ..studies.identify.output import write
 from ..studies.identify.problem import FITTABLE, FitError
 from ..studies.identify.sysid import available as sysid_available
-from .common import BadInput, Parser, check_names
+from .common import BadInput, Parser, check_names, jobs_or_default
 
 DESCRIPTION = f"""Identify the unicycle from a log, with every simulator. The log is a CSV with a header: t [s],
 phi [rad] (required), theta [rad] and x [m] (optional), and the input tau [N m] or u [V] (optional: without it
@@ -68,6 +68,8 @@ def main(argv: Sequence[str] | None = None, prog: str = "identify.py") -> int:
     p.add_argument("--clamped", action="store_true", help="the log is of the Section 7.1 rig, the wheel pinned")
     p.add_argument("--no-sysid", action="store_true", help="MuJoCo through scipy only, not also mujoco.sysid")
     p.add_argument("--no-plots", action="store_true", help="no identify.png")
+    p.add_argument("--jobs", type=int, default=None, metavar="N",
+                   help="worker processes, one simulator's fit each (default: every core)")
     p.add_argument("--out", default="reports/identify", metavar="DIR")
     p.add_argument("--quiet", action="store_true", help="no progress lines")
     try:
@@ -92,6 +94,7 @@ def main(argv: Sequence[str] | None = None, prog: str = "identify.py") -> int:
         for c, v in noise.items():
             if not v > 0:
                 raise BadInput(f"--noise {c}: must be > 0, got {v!r}")
+        jobs = jobs_or_default(args.jobs)
         log = read_log(args.log)
         if len(log) <= len(names) + 5:
             raise BadInput(f"{args.log}: {len(log)} samples cannot fit {len(names)} parameters and the start")
@@ -113,7 +116,7 @@ def main(argv: Sequence[str] | None = None, prog: str = "identify.py") -> int:
     use_sysid = not args.no_sysid and "mujoco" in simulators
     if use_sysid and sysid_available() is not None:
         say(f"mujoco.sysid skipped: {sysid_available()}")
-    ident = identify(log, params, simulators, names, sysid=use_sysid, progress=say, **settings)
+    ident = identify(log, params, simulators, names, sysid=use_sysid, jobs=jobs, progress=say, **settings)
     command = ["unicycle-xval identify", *(argv if argv is not None else sys.argv[1:])]
     written = write(ident, Path(args.out), command=command, plots=not args.no_plots)
     for v in ident.verdicts:

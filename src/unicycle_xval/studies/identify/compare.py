@@ -1,14 +1,15 @@
 """The same log identified with every simulator, side by side: "if I identify on engine A, is the model right on
 engine B?".
 
-For each parameter the verdict is **agree** when the engines' 95 % intervals have a common point (for intervals
-on a line, pairwise overlap and a common point are the same thing), else **disagree**, with the engines that
-leave the consensus named: those whose interval misses the exact reference's (``lagrange``, when it is fitted),
-then, one at a time, the farthest from the median estimate in units of its own interval, until the rest agree. Each one's cause is said in the diagnosis's words (:mod:`unicycle_xval.judge.
-diagnose`): ``model`` (another model of the unicycle: the published mass matrix, an ablation, or a fit whose
-residual the model cannot explain), ``slip`` (a contact engine: the tyre's compliance and creep, which an
-ideally rolling model does not have), ``integration`` (a first-order engine: its step's error, which a long
-enough log resolves).
+For each parameter the verdict is **agree** when the engines' 95 % intervals (each with its engine's measured
+step part, :mod:`.fit`) have a common point (for intervals on a line, pairwise overlap and a common point are the
+same thing), else **disagree**, with the engines that leave the consensus named: those whose interval misses the
+exact reference's (``lagrange``, when it is fitted), then, one at a time, the farthest from the median estimate in
+units of its own interval, until the rest agree. Each one's cause is said in the diagnosis's words
+(:mod:`unicycle_xval.judge.diagnose`): ``model`` (another model of the unicycle: the published mass matrix, an
+ablation, or a fit whose residual the noise cannot explain), ``slip`` (a contact engine: the tyre's compliance
+and creep, which an ideally rolling model does not have), or ``unexplained`` (neither the noise nor the engine's
+step part covers the difference: a finding to look into).
 """
 
 from __future__ import annotations
@@ -63,9 +64,7 @@ def cause(simulator: str, fit: Fit) -> str:
         return f"model: {unexplained}"
     if "contact" in spec.tags:
         return "slip: the tyre's contact compliance and creep, which the ideally rolling models do not have"
-    if spec.order == 1:
-        return f"integration: a first-order engine ({spec.integrator or 'order 1'}): its step's error"
-    return "integration: its step's error"
+    return "unexplained: the difference is more than the noise and the engine's measured step part"
 
 
 def _share(estimates) -> bool:
@@ -102,29 +101,57 @@ def verdicts(fits: Mapping[str, Fit], names: Sequence[str], reference: str = REF
     return out
 
 
+def _fit_one(task: tuple) -> tuple[str, Fit | None, Fit | None, str | None]:
+    """One simulator's fit (and MuJoCo's through mujoco.sysid), or why it has none: a worker's job."""
+    sim, log, params, unk, segs, noise, actuation, clamped, sysid = task
+    try:
+        with Problem(sim, params, log, unk, actuation=actuation, clamped=clamped, noise=noise,
+                     segments=segs) as problem:
+            fit = fit_scipy(problem)
+            return sim, fit, fit_sysid(problem) if sysid else None, None
+    except (FitError, SimulatorUnavailable) as exc:
+        return sim, None, None, " ".join(str(exc).split())
+
+
 def identify(log: Log, params: Params, simulators: Sequence[str], names: Sequence[str], *, actuation: str,
              clamped: bool, bounds: Mapping[str, tuple[float, float]] | None = None,
              noise: Mapping[str, float] | None = None, segment: float | None = None, sysid: bool = True,
-             progress: Callable[[str], None] | None = None) -> Identification:
-    """Fit ``names`` to ``log`` with every simulator (and MuJoCo's also through ``mujoco.sysid``). A simulator
+             jobs: int = 1, progress: Callable[[str], None] | None = None) -> Identification:
+    """Fit ``names`` to ``log`` with every simulator (and MuJoCo's also through ``mujoco.sysid``), in ``jobs``
+    worker processes (each fit is independent of the others: the same results whatever ``jobs`` is). A simulator
     that cannot run or whose fit fails is named in ``failed`` with why; the others are compared."""
     say = progress or (lambda what: None)
-    segs = segments(log, params, clamped=clamped, length=segment)
+    segs = segments(log, params, length=segment)
     unk = unknowns(params, names, log, clamped=clamped, bounds=bounds, segments=segs)
-    fits: dict[str, Fit] = {}
-    failed: dict[str, str] = {}
-    sysid_fit = None
-    for sim in simulators:
-        say(f"{sim}: fitting {', '.join(names)}")
-        try:
-            with Problem(sim, params, log, unk, actuation=actuation, clamped=clamped, noise=noise,
-                         segments=segs) as problem:
-                fits[sim] = fit_scipy(problem)
-                if sysid and sim == SYSID_SIMULATOR and sysid_available() is None:
-                    say(f"{sim}: fitting again through mujoco.sysid")
-                    sysid_fit = fit_sysid(problem)
-        except (FitError, SimulatorUnavailable) as exc:
-            failed[sim] = " ".join(str(exc).split())
+    use_sysid = sysid and sysid_available() is None
+    tasks = [(sim, log, params, unk, segs, noise, actuation, clamped, use_sysid and sim == SYSID_SIMULATOR)
+             for sim in simulators]
+    done: dict[str, tuple] = {}
+    if jobs <= 1 or len(tasks) == 1:
+        for task in tasks:
+            say(f"{task[0]}: fitting {', '.join(names)}" + (" (and through mujoco.sysid)" if task[-1] else ""))
+            done[task[0]] = _fit_one(task)
+    else:
+        import multiprocessing
+        from concurrent.futures import ProcessPoolExecutor, as_completed
+        from concurrent.futures.process import BrokenProcessPool
+
+        # the engines that cost most first, so that the last to finish is a short one
+        order = sorted(tasks, key=lambda t: ("analytic" in get_simulator(t[0]).tags, "contact" not in
+                                             get_simulator(t[0]).tags))
+        with ProcessPoolExecutor(jobs, mp_context=multiprocessing.get_context("spawn")) as pool:
+            futures = {pool.submit(_fit_one, task): task[0] for task in order}
+            say(f"fitting {', '.join(names)} with {len(tasks)} simulators on {jobs} workers")
+            for future in as_completed(futures):
+                sim = futures[future]
+                try:
+                    done[sim] = future.result()
+                except BrokenProcessPool as exc:
+                    done[sim] = (sim, None, None, f"its worker process died ({exc})")
+                say(f"{sim}: done")
+    fits = {sim: done[sim][1] for sim in simulators if done[sim][1] is not None}
+    failed = {sim: done[sim][3] for sim in simulators if done[sim][1] is None}
+    sysid_fit = next((done[sim][2] for sim in simulators if done[sim][2] is not None), None)
     return Identification(log, params, list(names), fits, failed, sysid_fit, verdicts(fits, names),
                           {"actuation": actuation, "clamped": clamped, "open_loop": log.input is not None,
                            "segments": [[float(log.t[a]), float(log.t[b - 1])] for a, b in segs]})
@@ -135,7 +162,7 @@ def check_identifiable(log: Log, params: Params, simulator: str, names: Sequence
                        noise: Mapping[str, float] | None = None, segment: float | None = None) -> str | None:
     """Before any fit: None when the log depends on every parameter of ``names`` on ``simulator`` at the start,
     else one line naming those it does not depend on and why (a clamped wheel, an input that excites nothing)."""
-    segs = segments(log, params, clamped=clamped, length=segment)
+    segs = segments(log, params, length=segment)
     unk = unknowns(params, names, log, clamped=clamped, bounds=bounds, segments=segs)
     with Problem(simulator, params, log, unk, actuation=actuation, clamped=clamped, noise=noise,
                  segments=segs) as problem:

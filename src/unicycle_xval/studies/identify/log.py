@@ -29,7 +29,7 @@ import math
 import re
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Mapping, Sequence
+from typing import Mapping
 
 import numpy as np
 
@@ -174,7 +174,3 @@ def hermite(t: np.ndarray, y: np.ndarray, dy: np.ndarray, at: np.ndarray) -> np.
     return ((2 * s3 - 3 * s2 + 1) * y[i] + (s3 - 2 * s2 + s) * h * dy[i] + (-2 * s3 + 3 * s2) * y[i + 1]
             + (s3 - s2) * h * dy[i + 1])
 
-
-def check_channels(log: Log, clamped: bool) -> Sequence[str]:
-    """The outputs a fit compares: all measured, but only the pitch on the clamped rig (the wheel is pinned)."""
-    return ("phi",) if clamped else tuple(log.outputs)

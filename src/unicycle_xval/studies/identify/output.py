@@ -17,6 +17,10 @@ from .compare import Identification
 from .fit import CONFOUNDED, LEVEL, Estimate, Fit, unexplained_above
 
 
+#: a parameter whose interval's half-width is above this fraction of its value is poorly identified by the log
+POOR = 0.5
+
+
 def _num(v: float) -> float | None:
     return float(v) if math.isfinite(v) else None
 
@@ -109,6 +113,21 @@ def blocks(ident: Identification, *, command: list[str] | None, figure: Path | N
         irows.append([sim, f"{fit.condition:.3g}", sens, conf])
     out.append(Table(["simulator", "condition number", "relative sensitivity", f"confounded (|corr| > "
                       f"{CONFOUNDED:g})"], irows, row_headers=True))
+    notes = []
+    for sim, fit in ident.fits.items():
+        for e in fit.estimates:
+            if e.at_bound:
+                notes.append(f"**{sim}**: {e.name} ended at its bound ({e.value:.4g} {e.unit}): widen --bounds or "
+                             "fit without it; no interval is given")
+            elif not e.half_width < POOR * abs(e.value):
+                notes.append(f"**{sim}**: {e.name} is poorly identified by this log (± {e.half_width:.2g} {e.unit} "
+                             f"on {e.value:.4g}): the log hardly depends on it (relative sensitivity "
+                             f"{e.sensitivity:.2g}); a motion that excites it, or a longer log, would")
+        for a, b, c in fit.confounded():
+            notes.append(f"**{sim}**: {a} and {b} are confounded (correlation {c:+.3f}): the log sees mostly a "
+                         "combination of them; hold one fixed, or log a motion that separates them")
+    if notes:
+        out.append(Bullets(notes))
     out.append(Text("The condition number is that of the sensitivity matrix (the residual's Jacobian, every "
                     "column scaled to unit length, the start and zeros included): near 1 the log sees each unknown "
                     "apart; large, it sees only combinations. A confounded pair is one the log cannot separate."))

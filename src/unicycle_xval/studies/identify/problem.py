@@ -30,7 +30,7 @@ import dataclasses
 import math
 from collections import OrderedDict
 from dataclasses import dataclass
-from typing import Any, Callable, Mapping, Sequence
+from typing import Any, Mapping, Sequence
 
 import numpy as np
 
@@ -85,11 +85,6 @@ class Unknown:
     segment: int = -1  # a nuisance's segment of the log (-1: a parameter, shared)
 
     @property
-    def base(self) -> str:
-        """The nuisance's name without its segment, e.g. ``phi0``."""
-        return self.name.split("[", 1)[0]
-
-    @property
     def fitted(self) -> bool:
         return self.kind in ("plant", "sensor")
 
@@ -104,7 +99,7 @@ def _default_bounds(name: str, start: float, params: Params) -> tuple[float, flo
     return start / 10, start * 10
 
 
-def segments(log: Log, params: Params, *, clamped: bool, length: float | None = None) -> list[tuple[int, int]]:
+def segments(log: Log, params: Params, *, length: float | None = None) -> list[tuple[int, int]]:
     """The log's samples split into the stretches replayed each from its own start, as ``[first, end)`` index
     ranges: the whole log closed loop (the controller keeps the frame up); open loop, stretches of ``length``
     [s], by default :data:`SEGMENT_E_FOLDS` e-folding times of the upright's unstable pole (the frame's pendulum
@@ -118,13 +113,12 @@ def segments(log: Log, params: Params, *, clamped: bool, length: float | None = 
         rate = math.sqrt(p.mf * max(p.g, 1e-12) * p.rf / (p.If + p.mf * p.rf ** 2))
         length = SEGMENT_E_FOLDS / rate
     count = max(1, int(round(log.duration / length)))
-    edges = np.searchsorted(log.t, log.t[0] + log.duration * np.arange(count + 1) / count)
-    edges[-1] = n
-    out = [(int(a), int(b)) for a, b in zip(edges[:-1], edges[1:]) if b - a >= MIN_SEGMENT]
-    if not out:
-        return [(0, n)]
-    out[-1] = (out[-1][0], n)
-    return out
+    while True:  # equal stretches of time, as many as leave each at least MIN_SEGMENT samples
+        edges = np.searchsorted(log.t, log.t[0] + log.duration * np.arange(count + 1) / count)
+        edges[-1] = n
+        if count == 1 or np.min(np.diff(edges)) >= MIN_SEGMENT:
+            return [(int(a), int(b)) for a, b in zip(edges[:-1], edges[1:])]
+        count -= 1
 
 
 def unknowns(params: Params, names: Sequence[str], log: Log, *, clamped: bool,
@@ -403,5 +397,3 @@ class Problem:
     def __exit__(self, *exc: object) -> None:
         self.close()
 
-
-Callback = Callable[[str], None]
