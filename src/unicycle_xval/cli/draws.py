@@ -26,7 +26,7 @@ from ..core.scenarios import SCENARIOS
 from ..core.simulators import SIMULATORS
 
 #: The commands a draw runs besides ``compare`` (one per draw, drawn): see :mod:`unicycle_xval.cli.fuzzcheck`.
-EXTRAS = ("model-card", "linearise", "sweep", "paper-figures", "gym", "dm")
+EXTRAS = ("model-card", "linearise", "sweep", "paper-figures", "gym", "dm", "identify")
 #: The run lengths a draw picks from [s]; None: the scenario's own (5 s), which brings in the claims' own runs.
 DURATIONS = (0.2, 0.5, 1.0, None)
 #: Control rates [Hz] (each divides every duration above into whole intervals).

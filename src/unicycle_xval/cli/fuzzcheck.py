@@ -10,8 +10,8 @@ For every draw:
   down to a physical cause (:data:`PHYSICAL`);
 - one pair run alone gives the same numbers as in the full run, and (``check_jobs``) ``--jobs 2`` writes the same
   bytes as ``--jobs 1`` (``timings.json`` aside);
-- the draw's extra command (``model-card``, ``linearise``, ``sweep``, ``paper-figures``, the Gymnasium
-  environment's ``check_env``, the dm_control task) ends the same way: done, or one line, never an exception.
+- the draw's extra command (``model-card``, ``linearise``, ``sweep``, ``paper-figures``, ``identify`` on a
+  synthetic log, the Gymnasium environment's ``check_env``, the dm_control task) ends the same way: done, or one line, never an exception.
 
 Each problem is a :class:`Problem` (its kind, a short name for grouping, and the detail).
 """
@@ -251,9 +251,32 @@ def _dm(draw: Draw, params: Path, folder: Path) -> list[Problem]:
     return []
 
 
+def _identify(draw: Draw, params: Path, folder: Path) -> list[Problem]:
+    """A synthetic MuJoCo log of the drawn unicycle (0.3 s of the motor-actuated Fig. 8, its frame 10 % harder to
+    turn) identified by lagrange and MuJoCo from the drawn values: done or one line."""
+    import dataclasses
+
+    from ..core.loop import SimulationFailed
+    from ..core.scenarios import SCENARIOS
+    from ..studies.identify.synthetic import Sensors, synthetic_log, write_log
+
+    unicycle = draw.params()
+    try:
+        truth = unicycle.replace(plant={"If": unicycle.plant.If * 1.1})
+        scenario = dataclasses.replace(SCENARIOS["fig8-closed-loop-motor"], duration_s=0.3)
+        log = synthetic_log("mujoco", truth, scenario, Sensors(seed=0))
+    except (ParameterError, SimulationFailed, ValueError):
+        return []  # no log to identify from (a unicycle MuJoCo refuses is compare's finding)
+    write_log(log, folder / "log.csv")
+    argv = ["identify", "--log", str(folder / "log.csv"), "--params", str(params), "--fit", "If,mu_phi",
+            "--simulator", "lagrange", "--simulator", "mujoco", "--jobs", "1", "--no-sysid", "--no-plots",
+            "--out", str(folder / "identify"), "--quiet"]
+    return _ended_well("identify", run_command(argv))
+
+
 EXTRA_CHECKS: dict[str, Callable[[Draw, Path, Path], list[Problem]]] = {
     "model-card": _model_card, "linearise": _linearise, "sweep": _sweep, "paper-figures": _paper_figures,
-    "gym": _gym, "dm": _dm,
+    "gym": _gym, "dm": _dm, "identify": _identify,
 }
 
 
