@@ -74,13 +74,14 @@ def harness_overhead(repeats: int) -> dict[str, dict[str, float]]:
     out = {}
     for name in BENCHED:
         plant = make_plant(name, DEFAULT)
+        taus = simulate(plant, SCENARIO, DEFAULT).tau[:n]  # the bare loop replays the run's own torques
 
         def harness():
             simulate(plant, SCENARIO, DEFAULT)
 
         def engine():
             plant.reset(SCENARIO.initial_state, clamped=False, actuation="motor")
-            plant.bare_run(n, 1.0)
+            plant.bare_run(n, taus)
 
         t = _interleaved(repeats, harness=harness, bare=engine)
         plant.close()
@@ -164,9 +165,19 @@ def main() -> int:
     p.add_argument("--sweep-points", type=int, default=80)
     p.add_argument("--workers", type=int, default=os.cpu_count() or 1)
     p.add_argument("--out", default="reports/bench.json")
-    p.add_argument("--only", choices=("split", "jacobians"),
-                   help="split: only the default run's time accounted for; jacobians: only the Jacobians' cost")
+    p.add_argument("--only", choices=("split", "jacobians", "harness"),
+                   help="split: only the default run's time accounted for; jacobians: only the Jacobians' cost; "
+                   "harness: only the harness overhead")
     args = p.parse_args()
+    if args.only == "harness":
+        r = harness_overhead(args.repeats)
+        for name, h in r.items():
+            print(f"{'harness overhead, ' + name:52s} {h['ratio']:7.3f}x {'<= 1.10':>8s}   "
+                  f"({h['harness_s'] * 1e3:.0f} ms vs {h['bare_s'] * 1e3:.0f} ms)")
+        out = Path(args.out)
+        out.parent.mkdir(parents=True, exist_ok=True)
+        out.write_text(json.dumps({"harness_overhead": r, "versions": package_versions()}, indent=2) + "\n")
+        return 0
     if args.only == "jacobians":
         r = jacobian_costs()
         _print_jacobians(r)

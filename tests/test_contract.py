@@ -179,3 +179,18 @@ def test_the_engines_own_terms_are_lagrange(plants, simulator):
                 assert got is not None, f"{simulator}: no {name}"
                 scale = max(1.0, float(np.max(np.abs(expected))))
                 np.testing.assert_allclose(got, expected, rtol=0, atol=1e-9 * scale, err_msg=f"{name} at {state}")
+
+
+@pytest.mark.parametrize("simulator", CONSISTENT)
+def test_the_bare_loop_replaying_a_runs_torques_ends_where_the_run_does(plants, simulator):
+    """``bare_run`` (scripts/bench.py's floor) does the engine work of the closed loop and nothing else: fed the
+    run's own torques from the run's start, it ends in the run's last state, bit for bit (a constant torque would
+    time another trajectory: Drake's solver works harder on some than on others)."""
+    plant = plants(simulator)
+    traj = simulate(plant, SHORT, DEFAULT)
+    n = len(traj) - 1
+    plant.reset(SHORT.initial_state, clamped=False, actuation="motor")
+    plant.bare_run(n, traj.tau[:n])
+    assert np.array_equal(plant.observe().state, traj.state[-1])
+    with pytest.raises(ValueError, match="3 torques for 4 intervals"):
+        plant.bare_run(4, [0.0, 0.0, 0.0])

@@ -460,17 +460,6 @@ def test_both_actuations_push_as_lagrange_says(plants, variant, actuation):
     assert plant._Q[wheel] == 0.0
 
 
-def test_bare_run_is_advance_without_the_harness(plants):
-    plant = plants("drake-contact")
-    plant.reset([0.0, 0.2, 0.0, 0.0], clamped=False, actuation="motor")
-    for _ in range(30):
-        plant.advance(4.0)
-    once = plant.observe().state
-    plant.reset([0.0, 0.2, 0.0, 0.0], clamped=False, actuation="motor")
-    plant.bare_run(30, 4.0)
-    assert np.array_equal(plant.observe().state, once)
-
-
 # --- the registry ----------------------------------------------------------------------------------------------
 @pytest.mark.parametrize("name, contact", [("drake", False), ("drake-contact", True)])
 def test_the_registry_rows_build_the_plant(dk, name, contact):

@@ -157,6 +157,15 @@ def steps_per_interval(step: float, params: Params, *, option: str = "timestep")
     return int(round(n))
 
 
+def torques(n: int, tau: float | Sequence[float]) -> Sequence[float]:
+    """The ``n`` torques of a bare run: ``tau`` for every interval, or the sequence ``tau`` itself."""
+    if isinstance(tau, (int, float)):
+        return [float(tau)] * n
+    if len(tau) != n:
+        raise ValueError(f"tau: {len(tau)} torques for {n} intervals")
+    return [float(t) for t in tau]
+
+
 class Plant(ABC):
     """Base class of every simulator (see the module docstring for the contract)."""
 
@@ -271,9 +280,11 @@ class Plant(ABC):
         ratio = 2.0 if self.substeps % 2 == 0 else 0.5
         return {**self.options, "timestep": self.timestep * ratio}, ratio
 
-    def bare_run(self, n: int, tau: float) -> None:
+    def bare_run(self, n: int, tau: float | Sequence[float]) -> None:
         """For ``scripts/bench.py``: ``n`` control intervals of engine calls only (what ``advance`` costs without
-        the harness), from the state the plant is in. Optional."""
+        the harness), from the state the plant is in, under the torque ``tau`` [N m] or the ``n`` torques of
+        ``tau`` (one per interval: a closed-loop run's, so that the engine does the same work as in it).
+        Optional; :func:`torques` gives the sequence either way."""
         raise NotImplementedError
 
     def _restore_step(self, restored_timestep: float | None) -> None:

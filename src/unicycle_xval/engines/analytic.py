@@ -12,7 +12,7 @@ import numpy as np
 
 from ..core.dynamics import MODEL_KINDS, Actuation, AnalyticModel, ModelKind
 from ..core.params import Params
-from ..core.plant import DynamicsTerms, Observation, Option, Plant, one_of, optional, positive
+from ..core.plant import DynamicsTerms, Observation, Option, Plant, one_of, optional, positive, torques
 from ..core.stickslip import HubIntegrator
 
 
@@ -131,6 +131,6 @@ class AnalyticPlant(Plant):
     def accelerations(self, state: np.ndarray, tau: float, *, actuation: Actuation) -> np.ndarray:
         return self.model.accelerations(state[:2], state[2:4], tau, actuation=actuation)
 
-    def bare_run(self, n: int, tau: float) -> None:
-        for _ in range(n):
-            self._advance(tau)
+    def bare_run(self, n: int, tau) -> None:
+        for t in torques(n, tau):
+            self._advance(t)

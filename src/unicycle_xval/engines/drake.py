@@ -73,7 +73,7 @@ except ModuleNotFoundError as exc:  # the registry turns this into SimulatorUnav
                               "exist for Linux and macOS only)", name=exc.name) from None
 
 from ..core.dynamics import Actuation
-from ..core.plant import DynamicsTerms, Observation, Option, Plant, boolean, optional, positive, steps_per_interval
+from ..core.plant import DynamicsTerms, Observation, Option, Plant, boolean, optional, positive, steps_per_interval, torques
 from . import planar
 from .drake_config import (
     DEFAULT_CONTACT_STIFFNESS, DEFAULT_RELAXATION_TIME, DEFAULT_TIMESTEP, HIDDEN_DEFAULTS, PLANT_CONFIG, Y_AXIS,
@@ -419,15 +419,16 @@ class DrakePlant(Plant):
             ft += math.hypot(f[0], f[1])
         self._fn, self._ratio = fn, (ft / fn if fn > 0.0 else 0.0)
 
-    def bare_run(self, n: int, tau: float) -> None:
-        self._set_force(tau)
+    def bare_run(self, n: int, tau) -> None:
         plant, ctx = self.plant, self.context
-        if self._sampled:
-            for _ in range(n * self.substeps):
-                self._commit(self._update())
-            return
-        for _ in range(n * self.substeps):
-            ctx.SetDiscreteState(plant.EvalUniquePeriodicDiscreteUpdate(ctx).value())
+        for t in torques(n, tau):
+            self._set_force(t)
+            if self._sampled:
+                for _ in range(self.substeps):
+                    self._commit(self._update())
+                continue
+            for _ in range(self.substeps):
+                ctx.SetDiscreteState(plant.EvalUniquePeriodicDiscreteUpdate(ctx).value())
 
     def _observe(self) -> Observation:
         plant, ctx, iq, iv, rw = self.plant, self.context, self._iq, self._iv, self.rw

@@ -36,7 +36,7 @@ from ..core.modelcard import ModelCard, Part, planar_parameters
 from ..core.params import Params
 from ..core.plant import (
     DynamicsTerms, Observation, Option, Plant, at_least, boolean, one_of, optional, path, positive,
-    steps_per_interval)
+    steps_per_interval, torques)
 from . import planar
 from .hub import Hub, StickSlip
 from .mujoco_model import (
@@ -235,10 +235,10 @@ class MujocoPlant(Plant):
                 return abs(d.efc_force[row]) < m.dof_frictionloss[dof] * (1.0 - 1e-9)
         return False
 
-    def bare_run(self, n: int, tau: float) -> None:
-        m, d = self.model, self.data
-        d.ctrl[:] = tau
-        for _ in range(n):
+    def bare_run(self, n: int, tau) -> None:
+        m, d, motor = self.model, self.data, self._motor
+        for t in torques(n, tau):
+            d.ctrl[motor] = t
             mujoco.mj_step(m, d, nstep=self.substeps)
 
     def _observe(self) -> Observation:

@@ -55,7 +55,7 @@ from ..core.dynamics import Actuation
 from ..core.modelcard import ModelCard
 from ..core.params import Params
 from ..core.plant import (
-    DynamicsTerms, HiddenDefault, Observation, Option, Plant, boolean, one_of, optional, path, positive, whole)
+    DynamicsTerms, HiddenDefault, Observation, Option, Plant, boolean, one_of, optional, path, positive, torques, whole)
 from . import bullet, planar
 from .bullet import BULLET_LATERAL_FRICTION, _load_quietly, pybullet
 from .hub import Hub, StickSlip
@@ -409,16 +409,17 @@ class PybulletPlant(Plant):
             return super().estimate_options()
         return {**self.options, "restored_timestep": self.timestep * 0.5}, 0.5
 
-    def bare_run(self, n: int, tau: float) -> None:
+    def bare_run(self, n: int, tau) -> None:
         pb, cid, body = pybullet, self.client, self.body
         idx = [self.joints["pitch"], self.joints["wheel_hinge"]]
         mu_phi, mu_theta = self.params.plant.mu_phi, self.params.plant.mu_theta
-        for _ in range(n * self.substeps):  # friction on the absolute rates needs the rates every step
-            (_, phd, _, _), (_, hd, _, _) = pb.getJointStates(body, idx, physicsClientId=cid)
-            q_hinge = -mu_theta * (phd + hd) - tau
-            pb.setJointMotorControlArray(body, idx, pb.TORQUE_CONTROL,
-                                         forces=[q_hinge + tau - mu_phi * phd, q_hinge], physicsClientId=cid)
-            pb.stepSimulation(physicsClientId=cid)
+        for t in torques(n, tau):
+            for _ in range(self.substeps):  # friction on the absolute rates needs the rates every step
+                (_, phd, _, _), (_, hd, _, _) = pb.getJointStates(body, idx, physicsClientId=cid)
+                q_hinge = -mu_theta * (phd + hd) - t
+                pb.setJointMotorControlArray(body, idx, pb.TORQUE_CONTROL,
+                                             forces=[q_hinge + t - mu_phi * phd, q_hinge], physicsClientId=cid)
+                pb.stepSimulation(physicsClientId=cid)
 
     def _observe(self) -> Observation:
         pb, cid = pybullet, self.client

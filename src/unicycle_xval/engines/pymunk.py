@@ -45,7 +45,7 @@ import numpy as np
 import pymunk
 
 from ..core.dynamics import Actuation, AnalyticModel
-from ..core.plant import DynamicsTerms, HiddenDefault, Observation, Option, Plant, optional, positive, whole
+from ..core.plant import DynamicsTerms, HiddenDefault, Observation, Option, Plant, optional, positive, torques, whole
 from .hub import Hub, StickSlip
 
 #: half the length of the static ground segment [m]; the loop stops a run long before |x| gets there
@@ -260,14 +260,15 @@ class PymunkPlant(Plant):
         self.__dict__.pop("constraints", None)
         gc.collect()
 
-    def bare_run(self, n: int, tau: float) -> None:
+    def bare_run(self, n: int, tau) -> None:
         frame, wheel = self.bodies["frame"], self.bodies["wheel"]
         space, h = self.space, self._h
         mu_phi, mu_theta = self.params.plant.mu_phi, self.params.plant.mu_theta
-        for _ in range(n * self.substeps):  # Pymunk zeroes body torques after every step
-            frame.torque = -(tau + mu_phi * frame.angular_velocity)
-            wheel.torque = -(-tau + mu_theta * wheel.angular_velocity)
-            space.step(h)
+        for t in torques(n, tau):
+            for _ in range(self.substeps):  # Pymunk zeroes body torques after every step
+                frame.torque = -(t + mu_phi * frame.angular_velocity)
+                wheel.torque = -(-t + mu_theta * wheel.angular_velocity)
+                space.step(h)
 
     def _run(self, space: pymunk.Space, bodies: Bodies, constraints: dict[str, pymunk.Constraint],
              stick: StickSlip, tau: float, motor: bool, clamped: bool, h: float, steps: int) -> None:
