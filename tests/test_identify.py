@@ -385,3 +385,17 @@ def test_another_unicycle_is_identified_as_well(unicycle):
     assert all(_near(e, hidden[e.name]) for e in ident.fits["lagrange"].estimates)
     assert ident.fits["lagrange"].explained
     assert {s for v in ident.verdicts for s, _ in v.outliers} == {"paper"}
+
+
+def test_a_log_that_samples_the_input_too_coarsely_is_warned_of_and_not_explained(tmp_path, capsys):
+    """A 1 kHz loop logged at 100 Hz: the torque it changed between samples is not in the log, so no parameters
+    reproduce it; the command says so twice (the coarse input, the residual), and does not pretend."""
+    log = _log(duration=0.5, seed=1)
+    coarse = Log("coarse.csv", log.t[::10], {c: v[::10] for c, v in log.outputs.items()}, "tau", log.input[::10])
+    write_log(coarse, tmp_path / "coarse.csv")
+    assert cli(["identify", "--log", str(tmp_path / "coarse.csv"), "--fit", "If,mu_phi", "--simulator", "lagrange",
+                "--no-plots", "--out", str(tmp_path / "out")]) == 0
+    captured = capsys.readouterr()
+    assert "samples its input every 10 ms, the controller acts every 1 ms" in captured.err
+    assert "lagrange: its best fit does not explain the log" in captured.out
+    assert "Note: the log samples its input every 10 ms" in (tmp_path / "out" / "identify.md").read_text()

@@ -11,7 +11,7 @@ from typing import Sequence
 from ..core.params import ParameterError, load_params
 from ..core.simulators import SIMULATORS, available, get_simulator
 from ..studies.identify.compare import check_identifiable, identify
-from ..studies.identify.log import LogError, read_log
+from ..studies.identify.log import LogError, coarse_input, read_log
 from ..studies.identify.output import write
 from ..studies.identify.problem import FITTABLE, FitError
 from ..studies.identify.sysid import available as sysid_available
@@ -113,6 +113,9 @@ def main(argv: Sequence[str] | None = None, prog: str = "identify.py") -> int:
         if not args.quiet:
             print(f"identify: {what} ...", file=sys.stderr, flush=True)
 
+    held = coarse_input(log, params)
+    if held is not None:
+        say(held)
     use_sysid = not args.no_sysid and "mujoco" in simulators
     if use_sysid and sysid_available() is not None:
         say(f"mujoco.sysid skipped: {sysid_available()}")
@@ -122,6 +125,10 @@ def main(argv: Sequence[str] | None = None, prog: str = "identify.py") -> int:
     for v in ident.verdicts:
         print(f"{v.name:16s} {'agree' if v.agree else 'disagree':9s} "
               + ("; ".join(f"{s}: {c}" for s, c in v.outliers) or "every engine's interval shares a point"))
+    for sim, fit in ident.fits.items():
+        if not fit.explained:
+            worst = max(fit.normalised_rms.items(), key=lambda kv: kv[1])
+            print(f"{sim}: its best fit does not explain the log ({worst[0]}'s residual {worst[1]:.2f} x its noise)")
     for sim, why in ident.failed.items():
         print(f"{sim}: no fit: {why}")
     if not args.quiet:

@@ -174,3 +174,16 @@ def hermite(t: np.ndarray, y: np.ndarray, dy: np.ndarray, at: np.ndarray) -> np.
     return ((2 * s3 - 3 * s2 + 1) * y[i] + (s3 - 2 * s2 + s) * h * dy[i] + (-2 * s3 + 3 * s2) * y[i + 1]
             + (s3 - s2) * h * dy[i + 1])
 
+
+def coarse_input(log: Log, params: Params) -> str | None:
+    """A warning when the log samples its input more coarsely than the controller acts (the replay holds each
+    logged value until the next sample, which a discrete controller did not), else None."""
+    if log.input is None:
+        return None
+    step = float(np.median(np.diff(log.t)))
+    if step <= 1.5 * params.controller.dt:
+        return None
+    return (f"the log samples its input every {step * 1e3:.3g} ms, the controller acts every "
+            f"{params.controller.dt * 1e3:.3g} ms: the replay holds each logged input until the next sample; if "
+            "the rig's controller changed it in between, no parameters will explain the log (log at the "
+            "controller's rate)")

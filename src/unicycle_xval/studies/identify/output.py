@@ -14,6 +14,7 @@ from ...core import atomic
 from ...report.document import STATUS_COLOURS, Block, Bullets, Figure, Heading, Table, Text, to_html, to_markdown
 from ...report.provenance import Provenance, package_versions
 from .compare import Identification
+from .log import coarse_input
 from .fit import CONFOUNDED, LEVEL, Estimate, Fit, unexplained_above
 
 
@@ -77,6 +78,9 @@ def blocks(ident: Identification, *, command: list[str] | None, figure: Path | N
                         Text(f"`{log.path}`: {len(log)} samples over {log.duration:.4g} s, outputs "
                              f"{', '.join(log.outputs)}, replayed {mode}. Fitted: {', '.join(ident.names)} "
                              f"(with the start and the sensors' zeros). Intervals: {LEVEL:.0%}.")]
+    held = coarse_input(log, ident.params)
+    if held is not None:
+        out.append(Bullets([f"Note: {held}."]))
     out.append(Heading("Estimates by simulator"))
     head = ["simulator"] + [f"{n} [{ident.fits[next(iter(ident.fits))].estimate(n).unit}]" if ident.fits else n
                             for n in ident.names] + ["residual / noise", "runs", "s"]
