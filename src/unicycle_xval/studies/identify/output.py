@@ -119,6 +119,9 @@ def blocks(ident: Identification, *, command: list[str] | None, figure: Path | N
                       f"{CONFOUNDED:g})"], irows, row_headers=True))
     notes = []
     for sim, fit in ident.fits.items():
+        if not fit.converged:
+            notes.append(f"**{sim}**: the fit stopped before converging ({fit.message}): its estimates are where "
+                         "it stopped; a start nearer the truth (--params) or narrower --bounds would help")
         for e in fit.estimates:
             if e.at_bound:
                 notes.append(f"**{sim}**: {e.name} ended at its bound ({e.value:.4g} {e.unit}): widen --bounds or "
