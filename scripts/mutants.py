@@ -63,6 +63,20 @@ BUGS: tuple[Bug, ...] = (
     Bug("mujoco-frame-mass", "the frame's mass 5 % high in the MuJoCo model", "src/unicycle_xval/engines/mujoco_model.py",
         "    frame.mass = p.mf\n", "    frame.mass = 1.05 * p.mf\n",
         ("tests/test_mujoco_model.py", "tests/test_conformance.py")),
+    Bug("identify-intervals-2x", "identify's intervals twice as wide", "src/unicycle_xval/studies/identify/fit.py",
+        "else tq * math.sqrt(max(var, 0.0)) * u.scale", "else 2 * tq * math.sqrt(max(var, 0.0)) * u.scale",
+        ("tests/test_identify.py",)),
+    Bug("identify-step-sign", "identify's step part with its sign flipped", "src/unicycle_xval/studies/identify/problem.py",
+        "        return dz / (ratio ** order - 1)", "        return -dz / (ratio ** order - 1)",
+        ("tests/test_identify.py",)),
+    Bug("identify-delay-sign", "the IMU's delay applied the wrong way", "src/unicycle_xval/studies/identify/problem.py",
+        "traj.phi, traj.phi_dot, t - delay)", "traj.phi, traj.phi_dot, t + delay)", ("tests/test_identify.py",)),
+    Bug("identify-input-hold", "the log's input held from the next sample", "src/unicycle_xval/studies/identify/problem.py",
+        'j = np.searchsorted(log.t, ticks + 1e-9 * h, side="right") - 1',
+        'j = np.searchsorted(log.t, ticks + 1e-9 * h, side="right")', ("tests/test_identify.py",)),
+    Bug("identify-noise-halved", "the log's noise estimated at half", "src/unicycle_xval/studies/identify/problem.py",
+        "    return max(s, 1e-9 * float(np.ptp(values)), 1e-15)",
+        "    return 0.5 * max(s, 1e-9 * float(np.ptp(values)), 1e-15)", ("tests/test_identify.py",)),
 )
 def _copy(into: Path) -> None:
     """Every file of the checkout as it is in the working tree (git's tracked files and the untracked ones it does

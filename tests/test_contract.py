@@ -14,6 +14,7 @@ import pytest
 from unicycle_xval.core.dynamics import AnalyticModel
 from unicycle_xval.core.loop import simulate
 from unicycle_xval.core.params import DEFAULT
+from unicycle_xval.core.plant import Plant
 from unicycle_xval.core.scenarios import SCENARIOS
 from unicycle_xval.core.simulators import SIMULATORS, make_plant
 
@@ -187,6 +188,8 @@ def test_the_bare_loop_replaying_a_runs_torques_ends_where_the_run_does(plants, 
     run's own torques from the run's start, it ends in the run's last state, bit for bit (a constant torque would
     time another trajectory: Drake's solver works harder on some than on others)."""
     plant = plants(simulator)
+    if type(plant).bare_run is Plant.bare_run:
+        pytest.skip(f"{simulator} has no bare_run (optional: only the benchmarks use it)")
     traj = simulate(plant, SHORT, DEFAULT)
     n = len(traj) - 1
     plant.reset(SHORT.initial_state, clamped=False, actuation="motor")
