@@ -15,15 +15,16 @@ from ..studies.identify.log import LogError, coarse_input, read_log
 from ..studies.identify.output import write
 from ..studies.identify.problem import FITTABLE, FitError
 from ..studies.identify.sysid import available as sysid_available
-from .common import BadInput, Parser, check_names, jobs_or_default
+from .common import BadInput, Parser, check_names, jobs_or_default, sigterm_as_interrupt
 
 DESCRIPTION = f"""Identify the unicycle from a log, with every simulator. The log is a CSV with a header: t [s],
 phi [rad] (required), theta [rad] and x [m] (optional), and the input tau [N m] or u [V] (optional: without it
-the log is replayed closed loop through the controller). For each simulator the parameters of --fit (any of
-{', '.join(FITTABLE)}) are fitted, with the log's start and the sensors' zeros, by nonlinear least squares on the
-log replayed; MuJoCo's also through mujoco.sysid. Writes each engine's estimates with 95 % intervals, their
-correlations, the sensitivity's condition number, the residuals, and per parameter whether the engines agree.
-Progress on stderr. See docs/identify.md."""
+the log is replayed closed loop through the controller). For each simulator the parameters of --fit are fitted,
+with the log's start and the sensors' zeros, by nonlinear least squares on the log replayed; MuJoCo's also
+through mujoco.sysid. Writes each engine's estimates with 95 % intervals, their correlations, the sensitivity's
+condition number, the residuals, and per parameter whether the engines agree. Progress on stderr. See
+docs/identify.md. The parameters a log can fit:
+  {', '.join(FITTABLE)}"""
 
 
 def _pairs(flag: str, items: Sequence[str]) -> dict[str, str]:
@@ -46,6 +47,7 @@ def _number(flag: str, text: str) -> float:
     return value
 
 
+@sigterm_as_interrupt  # a kill unwinds like Ctrl-C: the workers are stopped, nothing is written
 def main(argv: Sequence[str] | None = None, prog: str = "identify.py") -> int:
     p = Parser(prog=prog, description=DESCRIPTION)
     p.add_argument("--log", required=True, metavar="LOG.csv", help="the log (see above)")
@@ -119,7 +121,11 @@ def main(argv: Sequence[str] | None = None, prog: str = "identify.py") -> int:
     use_sysid = not args.no_sysid and "mujoco" in simulators
     if use_sysid and sysid_available() is not None:
         say(f"mujoco.sysid skipped: {sysid_available()}")
-    ident = identify(log, params, simulators, names, sysid=use_sysid, jobs=jobs, progress=say, **settings)
+    try:
+        ident = identify(log, params, simulators, names, sysid=use_sysid, jobs=jobs, progress=say, **settings)
+    except KeyboardInterrupt:
+        print(f"{prog}: interrupted; nothing written", file=sys.stderr)
+        return 130
     command = ["unicycle-xval identify", *(argv if argv is not None else sys.argv[1:])]
     written = write(ident, Path(args.out), command=command, plots=not args.no_plots)
     for v in ident.verdicts:

@@ -139,7 +139,8 @@ def identify(log: Log, params: Params, simulators: Sequence[str], names: Sequenc
         # the engines that cost most first, so that the last to finish is a short one
         order = sorted(tasks, key=lambda t: ("analytic" in get_simulator(t[0]).tags, "contact" not in
                                              get_simulator(t[0]).tags))
-        with ProcessPoolExecutor(jobs, mp_context=multiprocessing.get_context("spawn")) as pool:
+        pool = ProcessPoolExecutor(min(jobs, len(tasks)), mp_context=multiprocessing.get_context("spawn"))
+        try:
             futures = {pool.submit(_fit_one, task): task[0] for task in order}
             say(f"fitting {', '.join(names)} with {len(tasks)} simulators on {jobs} workers")
             for future in as_completed(futures):
@@ -149,6 +150,12 @@ def identify(log: Log, params: Params, simulators: Sequence[str], names: Sequenc
                 except BrokenProcessPool as exc:
                     done[sim] = (sim, None, None, f"its worker process died ({exc})")
                 say(f"{sim}: done")
+        except BaseException:  # Ctrl-C or a kill: the workers are stopped, not waited for
+            for process in list(getattr(pool, "_processes", {}).values()):  # no public terminate before 3.14
+                process.terminate()
+            pool.shutdown(wait=False, cancel_futures=True)
+            raise
+        pool.shutdown()
     fits = {sim: done[sim][1] for sim in simulators if done[sim][1] is not None}
     failed = {sim: done[sim][3] for sim in simulators if done[sim][1] is None}
     sysid_fit = next((done[sim][2] for sim in simulators if done[sim][2] is not None), None)
