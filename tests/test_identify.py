@@ -399,3 +399,11 @@ def test_a_log_that_samples_the_input_too_coarsely_is_warned_of_and_not_explaine
     assert "samples its input every 10 ms, the controller acts every 1 ms" in captured.err
     assert "lagrange: its best fit does not explain the log" in captured.out
     assert "Note: the log samples its input every 10 ms" in (tmp_path / "out" / "identify.md").read_text()
+
+
+def test_a_parameter_named_with_its_section_is_the_same_parameter():
+    log = _log(duration=0.2, seed=13)
+    ident = identify(log, DEFAULT, ["lagrange"], ["plant.If", "mu_phi"], actuation="motor", clamped=False,
+                     sysid=False)
+    assert ident.names == NAMES and [v.name for v in ident.verdicts] == NAMES
+    assert ident.fits["lagrange"].estimate("If").value == _fit(log).estimate("If").value

@@ -123,6 +123,7 @@ def identify(log: Log, params: Params, simulators: Sequence[str], names: Sequenc
     say = progress or (lambda what: None)
     segs = segments(log, params, length=segment)
     unk = unknowns(params, names, log, clamped=clamped, bounds=bounds, segments=segs)
+    names = [u.name for u in unk if u.fitted]  # "plant.If" is "If"
     use_sysid = sysid and sysid_available() is None
     tasks = [(sim, log, params, unk, segs, noise, actuation, clamped, use_sysid and sim == SYSID_SIMULATOR)
              for sim in simulators]

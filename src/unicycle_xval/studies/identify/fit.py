@@ -2,7 +2,8 @@
 optimum says: the estimates with confidence intervals, their correlations, and which parameters the log can
 and cannot identify.
 
-**Route** ``scipy``: :func:`scipy.optimize.least_squares` (the dogbox trust region, with bounds: on these small problems it converges in a third of the evaluations of the default "trf") with the problem's own
+**Route** ``scipy``: :func:`scipy.optimize.least_squares` (the dogbox trust region, with bounds: on these small
+problems it converges in a third of the evaluations of the default "trf") with the problem's own
 forward-difference Jacobian (:meth:`~.problem.Problem.jacobian`); the MuJoCo route through ``mujoco.sysid`` is
 :mod:`.sysid`. Both end in :func:`summarise`.
 
@@ -12,12 +13,13 @@ explains the log), and a parameter's 95 % statistical interval is its estimate +
 (Student's t; the linearisation about the optimum is what Gauss-Newton confidence intervals are). An engine's
 step biases what it estimates (a first-order engine at the suite's step moves If by ~0.5 % on a 1 s log): that
 part is measured at the optimum (:meth:`~.problem.Problem.step_bias`, the suite's error estimate) and added to
-the half-width, as the tolerances add an engine's own error to a bar; the interval a verdict uses is that one. A parameter at a bound has no
-such interval (said so). **Identifiability**: the condition number of J with each column scaled to unit length
-(the sensitivity matrix; 1 when every unknown moves the residual in its own direction, large when the log sees
-only combinations), each parameter's relative sensitivity (its column's length over the largest), and the pairs
-whose correlation exceeds :data:`CONFOUNDED`. **Explained**: the residual's root mean square in units of each
-channel's noise (about 1 when the model explains the log; above :func:`unexplained_above`, it does not).
+the half-width, as the tolerances add an engine's own error to a bar; the interval a verdict uses is that one.
+A parameter at a bound has no such interval (said so). **Identifiability**: the condition number of J with each
+column scaled to unit length (the sensitivity matrix; 1 when every unknown moves the residual in its own
+direction, large when the log sees only combinations), each parameter's relative sensitivity (its column's
+length over the largest), and the pairs whose correlation exceeds :data:`CONFOUNDED`. **Explained**: the
+residual's root mean square in units of each channel's noise (about 1 when the model explains the log; above
+:func:`unexplained_above`, it does not).
 """
 
 from __future__ import annotations

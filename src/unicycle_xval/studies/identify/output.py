@@ -15,6 +15,7 @@ from ...report.document import STATUS_COLOURS, Block, Bullets, Figure, Heading, 
 from ...report.provenance import Provenance, package_versions
 from .compare import Identification
 from .log import coarse_input
+from .problem import FITTABLE
 from .fit import CONFOUNDED, LEVEL, Estimate, Fit, unexplained_above
 
 
@@ -82,8 +83,7 @@ def blocks(ident: Identification, *, command: list[str] | None, figure: Path | N
     if held is not None:
         out.append(Bullets([f"Note: {held}."]))
     out.append(Heading("Estimates by simulator"))
-    head = ["simulator"] + [f"{n} [{ident.fits[next(iter(ident.fits))].estimate(n).unit}]" if ident.fits else n
-                            for n in ident.names] + ["residual / noise", "runs", "s"]
+    head = ["simulator"] + [f"{n} [{FITTABLE[n][1]}]" for n in ident.names] + ["residual / noise", "runs", "s"]
     rows, colours = [], []
     fits = list(ident.fits.items()) + ([("mujoco (mujoco.sysid)", ident.sysid)] if ident.sysid else [])
     for sim, fit in fits:
@@ -98,8 +98,9 @@ def blocks(ident: Identification, *, command: list[str] | None, figure: Path | N
     out.append(Text(f"Each estimate ± the half-width of its {LEVEL:.0%} interval from the noise; *step*: the "
                     "part of the estimate the engine's own step makes (its error estimate: the estimate minus "
                     "the step-free one), added to the half-width where engines are compared. "
-                    f"A residual / noise above {unexplained_above(len(log)):.3g} (red: 1 + 6/sqrt(samples)) is one the model cannot explain with the "
-                    "log's noise: a parameter left out of the fit, or another model of the unicycle."))
+                    f"A residual / noise above {unexplained_above(len(log)):.3g} (red: 1 + 6/sqrt(samples)) is one "
+                    "the model cannot explain with the log's noise: a parameter left out of the fit, or another "
+                    "model of the unicycle."))
     out.append(Heading("Do the engines agree?"))
     vrows, vcol = [], []
     for v in ident.verdicts:
