@@ -407,3 +407,20 @@ def test_a_parameter_named_with_its_section_is_the_same_parameter():
                      sysid=False)
     assert ident.names == NAMES and [v.name for v in ident.verdicts] == NAMES
     assert ident.fits["lagrange"].estimate("If").value == _fit(log).estimate("If").value
+
+
+def test_a_log_of_what_the_controller_read_is_fitted_through_the_imu_model():
+    """A rig logs what its controller read: a 300 Hz IMU's samples, each 5 ms late and held over three ticks
+    (noise and quantum per sample). With the IMU's rate in the parameters each sample is compared once at its own
+    time and the truth comes back; read as a sample every tick, the holds bias mu_phi by ~6 % and the residual
+    says the model does not explain the log."""
+    imu = {"rate_hz": 300.0, "delay_s": 0.005, "noise_phi_rad": 1e-3, "quantization_rad": 1e-4, "seed": 4}
+    truth = DEFAULT.replace(plant=TRUTH, sensor=imu)
+    log = synthetic_log("lagrange", truth, _scenario(1.0), Sensors(seed=4), imu=True)
+    held = _fit(log, params=DEFAULT.replace(sensor={"rate_hz": 300.0, "delay_s": 0.005}))
+    assert len(held.measured["phi"]) == 299 and held.explained
+    assert all(_near(e, TRUTH[e.name]) for e in held.estimates)
+    naive = _fit(log, params=DEFAULT.replace(sensor={"delay_s": 0.005}))
+    assert not naive.explained and not naive.estimate("mu_phi").covers(TRUTH["mu_phi"])
+    with pytest.raises(FitError, match="delay moves which sample is read"):
+        _fit(log, names=["If", "delay_s"], params=DEFAULT.replace(sensor={"rate_hz": 300.0}))

@@ -93,7 +93,7 @@ class Fit:
     seconds: float
     converged: bool
     message: str
-    t: np.ndarray = field(repr=False, default_factory=lambda: np.zeros(0))
+    times: dict[str, np.ndarray] = field(repr=False, default_factory=dict)  # each output's compared samples [s]
     measured: dict[str, np.ndarray] = field(repr=False, default_factory=dict)
     predicted: dict[str, np.ndarray] = field(repr=False, default_factory=dict)
     extra: dict = field(default_factory=dict)  # the route's own figures (e.g. mujoco.sysid's intervals)
@@ -107,7 +107,8 @@ class Fit:
 
     @property
     def explained(self) -> bool:
-        return all(v <= unexplained_above(self.samples) for v in self.normalised_rms.values())
+        return all(v <= unexplained_above(len(self.measured.get(c, ())) or self.samples)
+                   for c, v in self.normalised_rms.items())
 
     def confounded(self) -> list[tuple[str, str, float]]:
         names = [e.name for e in self.estimates]
@@ -173,11 +174,12 @@ def summarise(problem: Problem, z: np.ndarray, *, route: str, runs: int, seconds
     corr = np.where(np.isfinite(corr), corr, np.nan)
     np.fill_diagonal(corr, 1.0)
     pred = problem.predict(z)
-    rms = {c: float(np.sqrt(np.mean((pred[c] - problem.log.outputs[c]) ** 2))) for c in problem.channels}
+    rms = {c: float(np.sqrt(np.mean((pred[c] - problem.measured[c]) ** 2))) for c in problem.channels}
     v = problem.values(z)
     return Fit(problem.simulator, route, estimates, {u.name: v[u.name] for u in problem.unknowns if not u.fitted},
                corr, condition(J), rms, dict(problem.sigma), len(problem.log), runs, seconds, converged, message,
-               t=problem.log.t, measured={c: problem.log.outputs[c] for c in problem.channels}, predicted=pred)
+               times={c: problem.log.t[problem.rows[c]] for c in problem.channels},
+               measured=dict(problem.measured), predicted=pred)
 
 
 def fit_scipy(problem: Problem, *, max_evaluations: int = 60) -> Fit:

@@ -160,10 +160,10 @@ def plot(ident: Identification, path: Path) -> None:
     for j, c in enumerate(channels):
         k, unit = scale[c]
         first = next(iter(ident.fits.values()))
-        axes[0, j].plot(first.t, first.measured[c] * k, color="0.6", lw=0.8, label="log")
+        axes[0, j].plot(first.times[c], first.measured[c] * k, color="0.6", lw=0.8, label="log")
         for sim, fit in ident.fits.items():
-            axes[0, j].plot(fit.t, fit.predicted[c] * k, color=colours[sim], lw=1.0, label=sim)
-            axes[1, j].plot(fit.t, (fit.predicted[c] - fit.measured[c]) * k, color=colours[sim], lw=0.6)
+            axes[0, j].plot(fit.times[c], fit.predicted[c] * k, color=colours[sim], lw=1.0, label=sim)
+            axes[1, j].plot(fit.times[c], (fit.predicted[c] - fit.measured[c]) * k, color=colours[sim], lw=0.6)
         axes[0, j].set_ylabel(f"{c} [{unit}]")
         axes[1, j].set_ylabel(f"residual {c} [{unit}]")
         axes[1, j].set_xlabel("t [s]")

@@ -18,7 +18,10 @@ no run.
 **Residual** (:meth:`Problem.residual`): at every sample of the log and for every output measured, (predicted -
 measured) / sigma, sigma the channel's noise. The prediction at a sample time is the cubic Hermite interpolant
 of the simulator's state and rate at the control ticks (the pitch taken ``delay_s`` earlier, as the IMU read
-it). Sigma is given (``noise``) or estimated from the log itself: for a smooth signal plus white noise of
+it). An IMU with a rate of its own (``[sensor] rate_hz``) is read as the loop reads it (:mod:`~unicycle_xval.
+core.sensor`): its sample j, taken at j / rate_hz from the log's start, held from its arrival ``delay_s`` later
+until the next; the pitch is then compared once per IMU sample, at the sample's time (a held value repeated
+over three ticks is one measurement, not three). Sigma is given (``noise``) or estimated from the log itself: for a smooth signal plus white noise of
 variance s^2, the second differences have variance 6 s^2 (a quantisation of step q adds q^2/12 to s^2 when the
 signal moves more than q per sample). With sigma right, the residual at the optimum has a root mean square near
 1; well above it, the model cannot explain the log.
@@ -222,8 +225,25 @@ class Problem:
         self.actuation, self.clamped = actuation, clamped
         self.options = dict(options or {})
         self.channels = ("phi",) if clamped else tuple(log.outputs)
+        # The samples each output is compared at: every one, but the pitch of an IMU with a rate of its own
+        # ([sensor] rate_hz) is held over the ticks, as the controller read it: each IMU sample once, at its time.
+        self.rows = {c: np.arange(len(log)) for c in self.channels}
+        self.imu_times: np.ndarray | None = None
+        if params.sensor.rate_hz is not None:
+            if any(u.name == "delay_s" for u in unknowns):
+                raise FitError("--fit delay_s: with the IMU's rate given ([sensor] rate_hz) the log holds each IMU "
+                               "sample over ticks, and the delay moves which sample is read, not its value: fit it "
+                               "from a log of every sample (no [sensor] rate_hz), or hold it")
+            rate, delay = params.sensor.rate_hz, params.sensor.delay_s
+            j = np.floor((log.t - log.t[0] - delay) * rate + 1e-9).astype(int)
+            first = np.flatnonzero((j >= 0) & np.r_[True, j[1:] != j[:-1]])
+            if len(first) < MIN_SEGMENT:
+                raise FitError(f"{log.path}: {len(first)} IMU samples at {rate:g} Hz ([sensor] rate_hz); a fit needs "
+                               f"at least {MIN_SEGMENT}")
+            self.rows["phi"], self.imu_times = first, log.t[0] + j[first] / rate
+        self.measured = {c: log.outputs[c][self.rows[c]] for c in self.channels}
         given = dict(noise or {})
-        self.sigma = {c: float(given.pop(c)) if c in given else noise_of(log.outputs[c]) for c in self.channels}
+        self.sigma = {c: float(given.pop(c)) if c in given else noise_of(self.measured[c]) for c in self.channels}
         if given:
             raise FitError(f"--noise: {sorted(given)[0]!r} is not an output of this log "
                            f"(measured: {', '.join(self.channels)})")
@@ -315,10 +335,14 @@ class Problem:
         delay = v.get("delay_s", self.params.sensor.delay_s)
         parts: dict[str, list[np.ndarray]] = {c: [] for c in self.channels}
         for k, (a, b) in enumerate(self.segments):
-            traj, ticks, t = self.rollout(v, k), self.ticks[k], self.log.t[a:b]
+            traj, ticks = self.rollout(v, k), self.ticks[k]
             for c in self.channels:
+                rows = self.rows[c]
+                inside = (rows >= a) & (rows < b)
+                t = self.log.t[rows[inside]]
                 if c == "phi":
-                    parts[c].append(hermite(ticks, traj.phi, traj.phi_dot, t - delay))
+                    at = t - delay if self.imu_times is None else self.imu_times[inside]
+                    parts[c].append(hermite(ticks, traj.phi, traj.phi_dot, at))
                 elif c == "theta":
                     parts[c].append(hermite(ticks, traj.theta, traj.theta_dot, t) + self.nuisance(v, "theta_zero", k))
                 else:
@@ -327,7 +351,7 @@ class Problem:
 
     def residual(self, z: np.ndarray) -> np.ndarray:
         pred = self.predict(np.asarray(z, dtype=float))
-        return np.concatenate([(pred[c] - self.log.outputs[c]) / self.sigma[c] for c in self.channels])
+        return np.concatenate([(pred[c] - self.measured[c]) / self.sigma[c] for c in self.channels])
 
     def jacobian(self, z: np.ndarray, r0: np.ndarray | None = None) -> np.ndarray:
         """Forward differences of the residual at ``z`` (a step into the box at a bound); the last one kept."""

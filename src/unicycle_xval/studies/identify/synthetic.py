@@ -22,6 +22,7 @@ from ...core.controller import make_controller
 from ...core.loop import simulate
 from ...core.params import Params
 from ...core.scenarios import Scenario
+from ...core.sensor import Sensor
 from ...core.simulators import make_plant
 from .log import Log, hermite, log_csv_text, measure
 
@@ -59,10 +60,13 @@ class Excited:
 
 
 def synthetic_log(simulator: str, truth: Params, scenario: Scenario, sensors: Sensors = Sensors(), *,
-                  input_name: str = "tau", excite_Nm: float = 0.0, path: str = "synthetic") -> Log:
+                  input_name: str = "tau", excite_Nm: float = 0.0, imu: bool = False,
+                  path: str = "synthetic") -> Log:
     """The log of ``scenario`` run by ``simulator`` on the unicycle ``truth`` (see the module docstring), with
     a binary excitation of ``excite_Nm`` on the torque (:class:`Excited`; 0: none); the outputs are those
-    ``sensors`` names (``phi`` always)."""
+    ``sensors`` names (``phi`` always). ``imu``: the pitch column is what the controller read at each tick
+    (:class:`~unicycle_xval.core.sensor.Sensor` of ``truth.sensor``: its rate, delay, noise and quantum, each
+    sample held until the next), as a rig's log of its controller's input is, instead of ``sensors``' pitch."""
     controller = None
     if excite_Nm > 0:
         controller = Excited(make_controller(scenario.controller, truth), excite_Nm, seed=sensors.seed + 1)
@@ -74,6 +78,9 @@ def synthetic_log(simulator: str, truth: Params, scenario: Scenario, sensors: Se
     names = ["phi"] + [c for c in ("theta", "x") if c in sensors.noise or c in sensors.quantum]
     outputs = {c: measure(true[c], noise=sensors.noise.get(c, 0.0), quantum=sensors.quantum.get(c, 0.0), rng=rng)
                for c in names}
+    if imu:
+        reader, rows = Sensor(truth, scenario.phi0_rad), traj.state.tolist()
+        outputs["phi"] = np.array([reader.read(k, rows) for k in range(len(rows))])
     inp = traj.tau if input_name == "tau" else traj.u if input_name == "u" else None
     return Log(path=path, t=traj.t.copy(), outputs=outputs, input_name=input_name if inp is not None else None,
                input=None if inp is None else inp.copy())
