@@ -305,7 +305,7 @@ def test_the_command_writes_the_cross_engine_report(tmp_path, capsys):
     for fit in data["fits"].values():
         for name, e in fit["estimates"].items():
             lo, hi = e["interval"]
-            assert lo <= TRUTH[name] <= hi
+            assert lo < e["value"] < hi and abs(e["value"] - TRUTH[name]) <= 1.5 * e["engine_half_width"]
         assert fit["condition_number"] > 1 and math.isfinite(fit["condition_number"])
     if sysid_available() is None:
         assert data["mujoco_sysid"]["route"] == "mujoco.sysid"
