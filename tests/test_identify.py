@@ -113,11 +113,13 @@ def test_a_log_from_another_engine_is_recovered_by_the_reference(generator):
         assert _near(own.estimate(e.name), TRUTH[e.name])
 
 
-@pytest.mark.skipif(sysid_available() is not None, reason="mujoco.sysid not installed")
 def test_mujocos_two_routes_give_the_same_estimates_and_intervals():
     """scipy's trust region with the suite's Jacobian and mujoco.sysid's optimiser (mujoco.minimize, its own
     finite differences) on one residual: the same optimum to far below the interval, the same intervals
     (mujoco.sysid.calculate_intervals against the suite's)."""
+    from conftest import require_that
+
+    require_that(sysid_available() is None, what="mujoco.sysid (mujoco[sysid] >= 4.2)")
     log = _log(seed=4, simulator="mujoco")
     segs = segments(log, DEFAULT)
     unk = unknowns(DEFAULT, NAMES, log, clamped=False, segments=segs)
