@@ -11,7 +11,8 @@ For every draw:
 - one pair run alone gives the same numbers as in the full run, and (``check_jobs``) ``--jobs 2`` writes the same
   bytes as ``--jobs 1`` (``timings.json`` aside);
 - the draw's extra command (``model-card``, ``linearise``, ``sweep``, ``paper-figures``, ``identify`` on a
-  synthetic log, the Gymnasium environment's ``check_env``, the dm_control task) ends the same way: done, or one line, never an exception.
+  synthetic log, the Gymnasium environment's ``check_env``, the dm_control task) ends the same way: done, or one
+  line, never an exception.
 
 Each problem is a :class:`Problem` (its kind, a short name for grouping, and the detail).
 """

@@ -73,7 +73,8 @@ except ModuleNotFoundError as exc:  # the registry turns this into SimulatorUnav
                               "exist for Linux and macOS only)", name=exc.name) from None
 
 from ..core.dynamics import Actuation
-from ..core.plant import DynamicsTerms, Observation, Option, Plant, boolean, optional, positive, steps_per_interval, torques
+from ..core.plant import (
+    DynamicsTerms, Observation, Option, Plant, boolean, optional, positive, steps_per_interval, torques)
 from . import planar
 from .drake_config import (
     DEFAULT_CONTACT_STIFFNESS, DEFAULT_RELAXATION_TIME, DEFAULT_TIMESTEP, HIDDEN_DEFAULTS, PLANT_CONFIG, Y_AXIS,
