@@ -426,3 +426,31 @@ def test_a_log_of_what_the_controller_read_is_fitted_through_the_imu_model():
     assert not naive.explained and not naive.estimate("mu_phi").covers(TRUTH["mu_phi"])
     with pytest.raises(FitError, match="delay moves which sample is read"):
         _fit(log, names=["If", "delay_s"], params=DEFAULT.replace(sensor={"rate_hz": 300.0}))
+
+
+def test_a_log_of_the_controllers_input_gives_the_torque_it_applied(tmp_path, capsys):
+    """A log without its input but with the pitch the controller read (a 300 Hz IMU held over the ticks): the
+    controller of the parameters run on it gives back the torque applied, bit for bit, and the log is then fitted
+    open loop through the IMU model, the truth recovered."""
+    from unicycle_xval.core.loop import simulate
+    from unicycle_xval.core.simulators import make_plant
+    from unicycle_xval.studies.identify.log import with_controller_input
+
+    imu = {"rate_hz": 300.0, "delay_s": 0.005, "noise_phi_rad": 1e-3, "quantization_rad": 1e-4, "seed": 6}
+    truth = DEFAULT.replace(plant=TRUTH, sensor=imu)
+    log = synthetic_log("lagrange", truth, _scenario(1.0), Sensors(seed=6), imu=True, input_name="none")
+    with make_plant("lagrange", truth) as plant:
+        applied = simulate(plant, _scenario(1.0), truth).tau
+    assert np.array_equal(with_controller_input(log, DEFAULT).input, applied)
+    write_log(log, tmp_path / "log.csv")
+    (tmp_path / "imu.toml").write_text("[sensor]\nrate_hz = 300.0\ndelay_s = 0.005\n", encoding="utf-8")
+    out = tmp_path / "out"
+    assert cli(["identify", "--log", str(tmp_path / "log.csv"), "--params", str(tmp_path / "imu.toml"),
+                "--input-from-controller", "--fit", "If,mu_phi", "--simulator", "lagrange", "--no-plots", "--quiet",
+                "--out", str(out)]) == 0
+    fit = json.loads((out / "identify.json").read_text())["fits"]["lagrange"]
+    assert fit["explained"]
+    for name, e in fit["estimates"].items():
+        assert abs(e["value"] - TRUTH[name]) <= 1.5 * e["engine_half_width"]
+    with pytest.raises(LogError, match="one sample per control tick"):
+        with_controller_input(Log("x.csv", log.t[::2], {"phi": log.outputs["phi"][::2]}), DEFAULT)

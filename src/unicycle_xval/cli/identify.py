@@ -11,7 +11,7 @@ from typing import Sequence
 from ..core.params import ParameterError, load_params
 from ..core.simulators import SIMULATORS, available, get_simulator
 from ..studies.identify.compare import check_identifiable, identify
-from ..studies.identify.log import LogError, coarse_input, read_log
+from ..studies.identify.log import LogError, coarse_input, read_log, with_controller_input
 from ..studies.identify.output import write
 from ..studies.identify.problem import FITTABLE, FitError
 from ..studies.identify.sysid import available as sysid_available
@@ -67,6 +67,9 @@ def main(argv: Sequence[str] | None = None, prog: str = "identify.py") -> int:
                    "three e-folding times of the upright's unstable pole, 0.6 s for Table 1)")
     p.add_argument("--actuation", choices=("motor", "paper"), default="motor",
                    help="where the torque acts (default motor: frame +tau, wheel -tau, the hub motor)")
+    p.add_argument("--input-from-controller", action="store_true",
+                   help="a log without input whose pitch is what the controller read (one sample per tick): the "
+                   "controller of --params run on it gives the torque applied, and the log is replayed open loop")
     p.add_argument("--clamped", action="store_true", help="the log is of the Section 7.1 rig, the wheel pinned")
     p.add_argument("--no-sysid", action="store_true", help="MuJoCo through scipy only, not also mujoco.sysid")
     p.add_argument("--no-plots", action="store_true", help="no identify.png")
@@ -98,6 +101,8 @@ def main(argv: Sequence[str] | None = None, prog: str = "identify.py") -> int:
                 raise BadInput(f"--noise {c}: must be > 0, got {v!r}")
         jobs = jobs_or_default(args.jobs)
         log = read_log(args.log)
+        if args.input_from_controller:
+            log = with_controller_input(log, params)
         if len(log) <= len(names) + 5:
             raise BadInput(f"{args.log}: {len(log)} samples cannot fit {len(names)} parameters and the start")
         if args.segment is not None and not (args.segment > 0 and args.segment != float("inf")):

@@ -187,3 +187,29 @@ def coarse_input(log: Log, params: Params) -> str | None:
             f"{params.controller.dt * 1e3:.3g} ms: the replay holds each logged input until the next sample; if "
             "the rig's controller changed it in between, no parameters will explain the log (log at the "
             "controller's rate)")
+
+
+def with_controller_input(log: Log, params: Params, controller: str = "pd") -> Log:
+    """``log`` with the torque its controller applied, reconstructed: the controller of ``params`` (``pd`` by
+    default) run on the log's own pitch, one sample per control tick. Valid when the logged pitch is what the
+    controller read (a rig logging its controller's input); the log can then be replayed open loop, so that its
+    noise is measurement noise only. :class:`LogError` when the log has an input already or is not sampled at
+    the controller's ticks."""
+    from ...core.controller import make_controller
+
+    if log.input is not None:
+        raise LogError(f"{log.path}: --input-from-controller: the log has its input ({log.input_name}) already")
+    steps = np.diff(log.t)
+    h = params.controller.dt
+    if np.max(np.abs(steps - h)) > 1e-6 * h:
+        raise LogError(f"{log.path}: --input-from-controller: the log must hold one sample per control tick "
+                       f"({h * 1e3:.6g} ms); its samples are {np.min(steps) * 1e3:.6g}-{np.max(steps) * 1e3:.6g} ms "
+                       "apart")
+    ctrl = make_controller(controller, params)
+    if getattr(ctrl, "needs_state", False):
+        raise LogError(f"{log.path}: --input-from-controller: the controller {controller!r} needs the whole state, "
+                       "which a log does not hold")
+    phi = log.outputs["phi"].tolist()
+    ctrl.reset(phi[0])
+    taus = np.array([ctrl.update(p)[1] for p in phi])
+    return Log(log.path, log.t, log.outputs, "tau", taus, log.ignored)
