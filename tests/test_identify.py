@@ -454,3 +454,49 @@ def test_a_log_of_the_controllers_input_gives_the_torque_it_applied(tmp_path, ca
         assert abs(e["value"] - TRUTH[name]) <= 1.5 * e["engine_half_width"]
     with pytest.raises(LogError, match="one sample per control tick"):
         with_controller_input(Log("x.csv", log.t[::2], {"phi": log.outputs["phi"][::2]}), DEFAULT)
+
+
+def test_a_pitch_read_before_a_stretch_began_is_predicted_by_the_stretch_before():
+    """With a 20 ms IMU delay the first samples of a stretch were taken before it began: they come from the
+    previous stretch's run, not a cubic extrapolation (6.7e-4 rad off before the fix). A noiseless log predicted
+    at the true values and starts is reproduced to round-off at the boundary as elsewhere."""
+    from unicycle_xval.core.loop import simulate
+    from unicycle_xval.core.simulators import make_plant
+
+    truth = DEFAULT.replace(plant=TRUTH, sensor={"delay_s": 0.02})
+    quiet = Sensors(noise={"phi": 0.0, "theta": 0.0}, quantum={"phi": 0.0, "theta": 0.0})
+    log = synthetic_log("lagrange", truth, _scenario(1.2), quiet)
+    with make_plant("lagrange", truth) as plant:
+        run = simulate(plant, _scenario(1.2), truth)
+    segs = segments(log, truth)
+    assert len(segs) == 2
+    unk = unknowns(truth, NAMES, log, clamped=False, segments=segs)
+    starts = {"phi0": run.phi, "phi_dot0": run.phi_dot, "theta_dot0": run.theta_dot, "theta_zero": run.theta}
+    with Problem("lagrange", truth, log, unk, actuation="motor", clamped=False, segments=segs,
+                 noise={"phi": 1.0, "theta": 1.0}) as problem:
+        z = np.array([(TRUTH[u.name] if u.fitted else starts[u.name.split("[")[0]][segs[u.segment][0]]) / u.scale
+                      for u in problem.unknowns])
+        assert np.max(np.abs(problem.predict(z)["phi"] - problem.measured["phi"])) < 1e-12
+
+
+@pytest.mark.parametrize("names, params, bounds, message", [
+    (["hub_static_Nm"], {}, {}, "give plant.hub_static_Nm a start > 0"),
+    (["hub_coulomb_Nm", "hub_static_Nm"], {"hub_coulomb_Nm": 0.05}, {}, "fit one with the other held"),
+    (["mu_phi"], {}, {"mu_phi": (-1.0, 5.0)}, "below 0"),
+])
+def test_a_fit_that_cannot_hold_its_physics_is_refused(names, params, bounds, message):
+    log = _log(duration=0.1)
+    with pytest.raises(FitError, match=message):
+        unknowns(DEFAULT.replace(plant=params), names, log, clamped=False, bounds=bounds)
+
+
+def test_bounds_may_name_the_section_and_out_must_be_a_folder(tmp_path, capsys):
+    log = _log(duration=0.1)
+    (u,) = [u for u in unknowns(DEFAULT, ["plant.If"], log, clamped=False, bounds={"plant.If": (0.2, 0.9)})
+            if u.fitted]
+    assert (u.name, u.lower, u.upper) == ("If", 0.2, 0.9)
+    write_log(log, tmp_path / "log.csv")
+    (tmp_path / "file").write_text("", encoding="utf-8")
+    assert cli(["identify", "--log", str(tmp_path / "log.csv"), "--fit", "If", "--simulator", "lagrange",
+                "--out", str(tmp_path / "file")]) == 2
+    assert "exists and is not a folder" in capsys.readouterr().err

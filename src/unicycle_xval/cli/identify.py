@@ -15,7 +15,7 @@ from ..studies.identify.log import LogError, coarse_input, read_log, with_contro
 from ..studies.identify.output import write
 from ..studies.identify.problem import FITTABLE, FitError
 from ..studies.identify.sysid import available as sysid_available
-from .common import BadInput, Parser, check_names, jobs_or_default, sigterm_as_interrupt
+from .common import BadInput, Parser, check_names, jobs_or_default, out_folder, sigterm_as_interrupt
 
 DESCRIPTION = f"""Identify the unicycle from a log, with every simulator. The log is a CSV with a header: t [s],
 phi [rad] (required), theta [rad] and x [m] (optional), and the input tau [N m] or u [V] (optional: without it
@@ -100,6 +100,7 @@ def main(argv: Sequence[str] | None = None, prog: str = "identify.py") -> int:
             if not v > 0:
                 raise BadInput(f"--noise {c}: must be > 0, got {v!r}")
         jobs = jobs_or_default(args.jobs)
+        out_folder(args.out)
         log = read_log(args.log)
         if args.input_from_controller:
             log = with_controller_input(log, params)

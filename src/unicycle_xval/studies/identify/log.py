@@ -177,10 +177,15 @@ def hermite(t: np.ndarray, y: np.ndarray, dy: np.ndarray, at: np.ndarray) -> np.
 
 def coarse_input(log: Log, params: Params) -> str | None:
     """A warning when the log samples its input more coarsely than the controller acts (the replay holds each
-    logged value until the next sample, which a discrete controller did not), else None."""
+    logged value until the next sample, which a discrete controller did not) or more finely (the replay takes the
+    value at each tick), else None."""
     if log.input is None:
         return None
     step = float(np.median(np.diff(log.t)))
+    if step < params.controller.dt / 1.5:
+        return (f"the log samples its input every {step * 1e3:.3g} ms, finer than the controller's "
+                f"{params.controller.dt * 1e3:.3g} ms: the replay holds the value in force at each control tick "
+                "(a rig whose controller acts that often needs --params with its rate)")
     if step <= 1.5 * params.controller.dt:
         return None
     return (f"the log samples its input every {step * 1e3:.3g} ms, the controller acts every "

@@ -131,8 +131,11 @@ def unknowns(params: Params, names: Sequence[str], log: Log, *, clamped: bool,
     tenth to ten times a positive value; 0 to ten times for a friction or delay, at least its natural range),
     then the nuisances of each of the log's ``segments`` (default: one). :class:`FitError` for an unknown name,
     a repeat, or a start outside bounds."""
-    bounds = dict(bounds or {})
+    bounds = {(k.split(".", 1)[1] if k.startswith(("plant.", "sensor.")) else k): v for k, v in (bounds or {}).items()}
     out: list[Unknown] = []
+    if {"hub_coulomb_Nm", "hub_static_Nm"} <= {n.split(".")[-1] for n in names}:
+        raise FitError("--fit: hub_coulomb_Nm and hub_static_Nm together: static friction must stay at least the "
+                       "kinetic, which is no box bound; fit one with the other held in --params")
     for raw in names:
         name = raw.split(".", 1)[1] if raw.startswith(("plant.", "sensor.")) else raw
         if name not in FITTABLE or (raw != name and raw.split(".", 1)[0] != FITTABLE[name][0]):
@@ -142,9 +145,16 @@ def unknowns(params: Params, names: Sequence[str], log: Log, *, clamped: bool,
             raise FitError(f"--fit: {name!r} is given twice")
         section, unit = FITTABLE[name]
         value = params.plant.hub_static if name == "hub_static_Nm" else getattr(getattr(params, section), name)
+        if name == "hub_static_Nm" and not value > 0:
+            raise FitError("--fit hub_static_Nm: its start is 0 (no static friction, nor kinetic, in --params): "
+                           "give plant.hub_static_Nm a start > 0")
         lo, hi = bounds.pop(name, None) or _default_bounds(name, value, params)
+        if name == "hub_static_Nm":  # static friction is at least the kinetic
+            lo = max(lo, params.plant.hub_coulomb_Nm, 1e-12)
         if not (lo <= value <= hi) or not lo < hi:
             raise FitError(f"--bounds {name}: the start {value!r} {unit} is not within [{lo!r}, {hi!r}]")
+        if lo < 0:
+            raise FitError(f"--bounds {name}: {lo!r} {unit} is below 0, which no unicycle has")
         scale = value if value > 0 else hi / 10
         out.append(Unknown(name, unit, value, lo, hi, scale, section))
     if bounds:
@@ -334,6 +344,7 @@ class Problem:
         v = self.values(z)
         delay = v.get("delay_s", self.params.sensor.delay_s)
         parts: dict[str, list[np.ndarray]] = {c: [] for c in self.channels}
+        previous = None
         for k, (a, b) in enumerate(self.segments):
             traj, ticks = self.rollout(v, k), self.ticks[k]
             for c in self.channels:
@@ -342,11 +353,17 @@ class Problem:
                 t = self.log.t[rows[inside]]
                 if c == "phi":
                     at = t - delay if self.imu_times is None else self.imu_times[inside]
-                    parts[c].append(hermite(ticks, traj.phi, traj.phi_dot, at))
+                    phi = hermite(ticks, traj.phi, traj.phi_dot, at)
+                    early = at < ticks[0]
+                    if previous is not None and early.any():  # read before this stretch began: the last one's run
+                        p_traj, p_ticks = previous
+                        phi[early] = hermite(p_ticks, p_traj.phi, p_traj.phi_dot, at[early])
+                    parts[c].append(phi)
                 elif c == "theta":
                     parts[c].append(hermite(ticks, traj.theta, traj.theta_dot, t) + self.nuisance(v, "theta_zero", k))
                 else:
                     parts[c].append(np.interp(t, ticks, traj.x) + self.nuisance(v, "x_zero", k))
+            previous = (traj, ticks)
         return {c: np.concatenate(p) for c, p in parts.items()}
 
     def residual(self, z: np.ndarray) -> np.ndarray:
