@@ -18,7 +18,7 @@ try:
     from unicycle_xval.core.scenarios import SCENARIOS
     from unicycle_xval.core.simulators import available, with_tag
     from unicycle_xval.studies.identify.fit import fit_scipy
-    from unicycle_xval.studies.identify.problem import Problem, segments, unknowns
+    from unicycle_xval.studies.identify.problem import problem_for
     from unicycle_xval.studies.identify.synthetic import Sensors, synthetic_log
 except ModuleNotFoundError as exc:  # run from a clone without installing
     sys.exit(f"identify_matrix.py: error: {exc}; install the project first: python -m pip install -e .")
@@ -37,10 +37,8 @@ def main() -> int:
     found = {}
     for gen in sims:
         log = synthetic_log(gen, truth, scenario, Sensors(seed=a.seed))
-        segs = segments(log, DEFAULT)
-        unk = unknowns(DEFAULT, list(TRUTH), log, clamped=False, segments=segs)
         for sim in sims + ["paper"]:
-            with Problem(sim, DEFAULT, log, unk, actuation="motor", clamped=False, segments=segs) as problem:
+            with problem_for(sim, DEFAULT, log, list(TRUTH), actuation="motor", clamped=False) as problem:
                 fit = fit_scipy(problem)
             found[gen, sim] = fit
             print(f"{gen:15s} -> {sim:15s} " + "  ".join(

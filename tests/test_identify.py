@@ -20,7 +20,7 @@ from unicycle_xval.core.scenarios import SCENARIOS
 from unicycle_xval.studies.identify.compare import check_identifiable, identify, verdicts
 from unicycle_xval.studies.identify.fit import fit_scipy, unexplained_above
 from unicycle_xval.studies.identify.log import Log, LogError, read_log
-from unicycle_xval.studies.identify.problem import FitError, Problem, segments, unknowns
+from unicycle_xval.studies.identify.problem import FitError, Problem, problem_for, segments, unknowns
 from unicycle_xval.studies.identify.synthetic import Sensors, synthetic_log, write_log
 from unicycle_xval.studies.identify.sysid import available as sysid_available, fit_sysid
 
@@ -44,10 +44,8 @@ def _near(estimate, truth: float, k: float = 1.5) -> bool:
 
 
 def _fit(log: Log, simulator="lagrange", names=NAMES, params=DEFAULT, clamped=False):
-    actuation = "paper" if clamped else "motor"
-    segs = segments(log, params)
-    unk = unknowns(params, names, log, clamped=clamped, segments=segs)
-    with Problem(simulator, params, log, unk, actuation=actuation, clamped=clamped, segments=segs) as problem:
+    with problem_for(simulator, params, log, names, actuation="paper" if clamped else "motor",
+                     clamped=clamped) as problem:
         return fit_scipy(problem)
 
 
@@ -121,9 +119,7 @@ def test_mujocos_two_routes_give_the_same_estimates_and_intervals():
 
     require_that(sysid_available() is None, what="mujoco.sysid (mujoco[sysid] >= 4.2)")
     log = _log(seed=4, simulator="mujoco")
-    segs = segments(log, DEFAULT)
-    unk = unknowns(DEFAULT, NAMES, log, clamped=False, segments=segs)
-    with Problem("mujoco", DEFAULT, log, unk, actuation="motor", clamped=False, segments=segs) as problem:
+    with problem_for("mujoco", DEFAULT, log, NAMES, actuation="motor", clamped=False) as problem:
         a = fit_scipy(problem)
         b = fit_sysid(problem)
     assert b.route == "mujoco.sysid"

@@ -24,7 +24,7 @@ from ...core.params import Params
 from ...core.simulators import SimulatorUnavailable, get_simulator
 from .fit import Fit, fit_scipy
 from .log import Log
-from .problem import FitError, Problem, segments, unknowns
+from .problem import FitError, Problem, problem_for, segments, unknowns
 from .sysid import available as sysid_available, fit_sysid
 
 #: the exact reference (the suite's): when it is among the fits, the consensus is what overlaps its interval
@@ -170,10 +170,8 @@ def check_identifiable(log: Log, params: Params, simulator: str, names: Sequence
                        noise: Mapping[str, float] | None = None, segment: float | None = None) -> str | None:
     """Before any fit: None when the log depends on every parameter of ``names`` on ``simulator`` at the start,
     else one line naming those it does not depend on and why (a clamped wheel, an input that excites nothing)."""
-    segs = segments(log, params, length=segment)
-    unk = unknowns(params, names, log, clamped=clamped, bounds=bounds, segments=segs)
-    with Problem(simulator, params, log, unk, actuation=actuation, clamped=clamped, noise=noise,
-                 segments=segs) as problem:
+    with problem_for(simulator, params, log, names, actuation=actuation, clamped=clamped, bounds=bounds,
+                     noise=noise, segment=segment) as problem:
         dead = problem.insensitive(problem.jacobian(problem.z0))
         if not dead:
             return None

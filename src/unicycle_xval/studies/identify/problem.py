@@ -124,6 +124,11 @@ def segments(log: Log, params: Params, *, length: float | None = None) -> list[t
         count -= 1
 
 
+def bare(name: str) -> str:
+    """A parameter's name without its section: ``plant.If`` is ``If``."""
+    return name.split(".", 1)[1] if name.startswith(("plant.", "sensor.")) else name
+
+
 def unknowns(params: Params, names: Sequence[str], log: Log, *, clamped: bool,
              bounds: Mapping[str, tuple[float, float]] | None = None,
              segments: Sequence[tuple[int, int]] | None = None) -> list[Unknown]:
@@ -131,13 +136,13 @@ def unknowns(params: Params, names: Sequence[str], log: Log, *, clamped: bool,
     tenth to ten times a positive value; 0 to ten times for a friction or delay, at least its natural range),
     then the nuisances of each of the log's ``segments`` (default: one). :class:`FitError` for an unknown name,
     a repeat, or a start outside bounds."""
-    bounds = {(k.split(".", 1)[1] if k.startswith(("plant.", "sensor.")) else k): v for k, v in (bounds or {}).items()}
+    bounds = {bare(k): v for k, v in (bounds or {}).items()}
     out: list[Unknown] = []
-    if {"hub_coulomb_Nm", "hub_static_Nm"} <= {n.split(".")[-1] for n in names}:
+    if {"hub_coulomb_Nm", "hub_static_Nm"} <= {bare(n) for n in names}:
         raise FitError("--fit: hub_coulomb_Nm and hub_static_Nm together: static friction must stay at least the "
                        "kinetic, which is no box bound; fit one with the other held in --params")
     for raw in names:
-        name = raw.split(".", 1)[1] if raw.startswith(("plant.", "sensor.")) else raw
+        name = bare(raw)
         if name not in FITTABLE or (raw != name and raw.split(".", 1)[0] != FITTABLE[name][0]):
             raise FitError(f"--fit: {raw!r} is not a parameter a log can identify (expected any of: "
                            f"{', '.join(FITTABLE)})")
@@ -438,3 +443,13 @@ class Problem:
     def __exit__(self, *exc: object) -> None:
         self.close()
 
+
+def problem_for(simulator: str, params: Params, log: Log, names: Sequence[str], *, actuation: str, clamped: bool,
+                bounds: Mapping[str, tuple[float, float]] | None = None, noise: Mapping[str, float] | None = None,
+                segment: float | None = None, options: Mapping[str, Any] | None = None) -> Problem:
+    """The :class:`Problem` of fitting ``names`` to ``log`` on ``simulator``: the log's stretches
+    (:func:`segments`, ``segment`` long) and their unknowns (:func:`unknowns`) made for it."""
+    segs = segments(log, params, length=segment)
+    unk = unknowns(params, names, log, clamped=clamped, bounds=bounds, segments=segs)
+    return Problem(simulator, params, log, unk, actuation=actuation, clamped=clamped, noise=noise, options=options,
+                   segments=segs)
