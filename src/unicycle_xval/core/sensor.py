@@ -4,7 +4,8 @@ It lives in the one closed loop (:func:`unicycle_xval.core.loop.simulate`), not 
 controller sees the same kind of measurement. Sample ``j`` is taken at ``t_j = j / rate_hz``; at control tick
 ``k`` (``t_k = k / controller rate``) the controller reads the newest sample with ``t_j + delay_s <= t_k``. The
 times are compared as exact fractions of the decimal values in the parameters (``Fraction("300.0")``), never as
-floats, so a sample due exactly at a tick is never lost to round-off. Before the first sample arrives the
+floats, so a sample due exactly at a tick is never lost to round-off; each tick's comparison is done in integers over
+the fractions' common denominator (the loop calls it every tick: ``Fraction`` arithmetic there cost 20 us a tick). Before the first sample arrives the
 controller sees the pitch the unicycle was held at, ``phi0``.
 
 A sample between two ticks takes the pitch from the cubic Hermite interpolant of the two ticks' pitch and pitch
@@ -43,10 +44,17 @@ class Sensor:
         self._noise: list[float] = []
         self._phi0 = phi0
         self._last: tuple[int, float] | None = None
+        # newest: j = floor((k / rc - delay) rs) with rc = a/b, rs = c/d, delay = e/f, over one denominator:
+        # floor(((k b f - e a) c) / (a f d)); the sample's tick position j rc / rs = (j a d) / (b c).
+        a, b = self._rc.numerator, self._rc.denominator
+        c, d = self._rs.numerator, self._rs.denominator
+        e, f = self._delay.numerator, self._delay.denominator
+        self._k_num, self._k_off, self._k_den = b * f * c, e * a * c, a * f * d
+        self._j_num, self._j_den = a * d, b * c
 
     def newest(self, k: int) -> int | None:
         """Index of the newest sample in hand at tick ``k``, or None before the first arrives."""
-        j = math.floor((Fraction(k) / self._rc - self._delay) * self._rs)
+        j = (k * self._k_num - self._k_off) // self._k_den  # floor, exactly (integers; the denominator > 0)
         return j if j >= 0 else None
 
     def read(self, k: int, states: Sequence[Sequence[float]]) -> float:
@@ -57,7 +65,7 @@ class Sensor:
             return self._phi0
         if self._last is not None and self._last[0] == j:
             return self._last[1]
-        value = self._pitch_at(Fraction(j) / self._rs * self._rc, states)
+        value = self._pitch_at(j * self._j_num, self._j_den, states)
         if self._sigma > 0.0:
             while len(self._noise) <= j:
                 self._noise.extend(self._rng.normal(0.0, self._sigma, 256).tolist())
@@ -67,10 +75,10 @@ class Sensor:
         self._last = (j, value)
         return value
 
-    def _pitch_at(self, tick: Fraction, states: Sequence[Sequence[float]]) -> float:
-        """The pitch at fractional tick position ``tick`` (a sample time times the control rate)."""
-        i = math.floor(tick)
-        s = float(tick - i)
+    def _pitch_at(self, num: int, den: int, states: Sequence[Sequence[float]]) -> float:
+        """The pitch at fractional tick position ``num / den`` (a sample time times the control rate)."""
+        i, rest = divmod(num, den)
+        s = rest / den  # correctly rounded, as float(Fraction(rest, den))
         if s == 0.0:
             return float(states[i][1])
         p0, v0, p1, v1 = states[i][1], states[i][3], states[i + 1][1], states[i + 1][3]
