@@ -56,6 +56,7 @@ class AnalyticModel:
         self._a = p.mf * p.rw * p.rf  # coupling amplitude, M12 = a cos(phi)
         self._b = p.mf * p.rf**2  # frame point-mass inertia about the axle
         self._grav = p.mf * p.rf * p.g
+        self._acc = self._scalar_acc()  # the inner loop's: shadows the method of the same name
 
     # --- terms of M q_ddot + C + G + D = Q -------------------------------------------------------------
     def mass_matrix(self, q: np.ndarray) -> np.ndarray:
@@ -129,19 +130,42 @@ class AnalyticModel:
     ) -> tuple[float, float]:
         """Scalar core of :meth:`accelerations` (the integrators call this in their inner loop). ``sin``, ``cos``:
         ``cmath``'s make it complex-safe (the exact derivatives of :mod:`unicycle_xval.analysis.along` take a
-        complex step through it)."""
-        s, c = sin(phi), cos(phi)
+        complex step through it). Each instance calls the closure :meth:`_scalar_acc` made for it instead."""
+        return self._scalar_acc()(phi, td, pd, tau, motor, clamped, sin, cos)
+
+    def _scalar_acc(self):
+        """:meth:`_acc` with the model's constants bound as locals (the same operations in the same order, so the
+        same bits; the attribute look-ups and the kind test were a third of its cost)."""
         p = self.plant
-        m22 = self._m22(c)
-        pd2 = pd * pd
-        c2 = -self._b * pd2 * s * c if self.kind == "paper" else 0.0
-        r2 = tau - c2 + self._grav * s - p.mu_phi * pd
-        if clamped:
-            return 0.0, r2 / m22
-        m12 = self._a * c
-        r1 = (-tau if motor else 0.0) + self._a * pd2 * s - p.mu_theta * td
-        det = self._m11 * m22 - m12 * m12
-        return (m22 * r1 - m12 * r2) / det, (self._m11 * r2 - m12 * r1) / det
+        a, b, m11, grav, If, mu_phi, mu_theta = self._a, self._b, self._m11, self._grav, p.If, p.mu_phi, p.mu_theta
+        m22_lagrange = If + b
+
+        if self.kind == "paper":
+            def acc(phi, td, pd, tau, motor, clamped, sin=math.sin, cos=math.cos):
+                s, c = sin(phi), cos(phi)
+                m22 = If + b * c * c
+                pd2 = pd * pd
+                c2 = -b * pd2 * s * c
+                r2 = tau - c2 + grav * s - mu_phi * pd
+                if clamped:
+                    return 0.0, r2 / m22
+                m12 = a * c
+                r1 = (-tau if motor else 0.0) + a * pd2 * s - mu_theta * td
+                det = m11 * m22 - m12 * m12
+                return (m22 * r1 - m12 * r2) / det, (m11 * r2 - m12 * r1) / det
+        else:
+            def acc(phi, td, pd, tau, motor, clamped, sin=math.sin, cos=math.cos):
+                s, c = sin(phi), cos(phi)
+                m22 = m22_lagrange
+                pd2 = pd * pd
+                r2 = tau - 0.0 + grav * s - mu_phi * pd
+                if clamped:
+                    return 0.0, r2 / m22
+                m12 = a * c
+                r1 = (-tau if motor else 0.0) + a * pd2 * s - mu_theta * td
+                det = m11 * m22 - m12 * m12
+                return (m22 * r1 - m12 * r2) / det, (m11 * r2 - m12 * r1) / det
+        return acc
 
     def hub_rhs(self, th: float, ph: float, td: float, pd: float, tau: float, motor: bool, clamped: bool
                 ) -> tuple[float, float, float, float, float]:

@@ -58,16 +58,16 @@ def rk4_interval(acc, y, tau, h: float, n: int, motor: bool, clamped: bool):
     :meth:`AnalyticModel._acc` (or a complex-safe version of it: the map is then differentiated exactly by a
     complex step)."""
     th, ph, thd, phd = y
+    hh, h6 = 0.5 * h, h / 6.0  # the same products as written out in each stage: the same bits
     for _ in range(n):
         a1, b1 = acc(ph, thd, phd, tau, motor, clamped)
-        a2, b2 = acc(ph + 0.5 * h * phd, thd + 0.5 * h * a1, phd + 0.5 * h * b1, tau, motor, clamped)
-        a3, b3 = acc(ph + 0.5 * h * (phd + 0.5 * h * b1), thd + 0.5 * h * a2, phd + 0.5 * h * b2,
-                     tau, motor, clamped)
-        a4, b4 = acc(ph + h * (phd + 0.5 * h * b2), thd + h * a3, phd + h * b3, tau, motor, clamped)
-        th += h / 6.0 * (thd + 2 * (thd + 0.5 * h * a1) + 2 * (thd + 0.5 * h * a2) + (thd + h * a3))
-        ph += h / 6.0 * (phd + 2 * (phd + 0.5 * h * b1) + 2 * (phd + 0.5 * h * b2) + (phd + h * b3))
-        thd += h / 6.0 * (a1 + 2 * a2 + 2 * a3 + a4)
-        phd += h / 6.0 * (b1 + 2 * b2 + 2 * b3 + b4)
+        a2, b2 = acc(ph + hh * phd, thd + hh * a1, phd + hh * b1, tau, motor, clamped)
+        a3, b3 = acc(ph + hh * (phd + hh * b1), thd + hh * a2, phd + hh * b2, tau, motor, clamped)
+        a4, b4 = acc(ph + h * (phd + hh * b2), thd + h * a3, phd + h * b3, tau, motor, clamped)
+        th += h6 * (thd + 2 * (thd + hh * a1) + 2 * (thd + hh * a2) + (thd + h * a3))
+        ph += h6 * (phd + 2 * (phd + hh * b1) + 2 * (phd + hh * b2) + (phd + h * b3))
+        thd += h6 * (a1 + 2 * a2 + 2 * a3 + a4)
+        phd += h6 * (b1 + 2 * b2 + 2 * b3 + b4)
     return (th, ph, thd, phd)
 
 
