@@ -36,6 +36,7 @@ while the suite's ``x`` is Pymunk's x and "up" is Pymunk's +y.
 
 from __future__ import annotations
 
+import atexit
 import dataclasses
 import gc
 import math
@@ -47,6 +48,11 @@ import pymunk
 from ..core.dynamics import Actuation, AnalyticModel
 from ..core.plant import DynamicsTerms, HiddenDefault, Observation, Option, Plant, optional, positive, torques, whole
 from .hub import Hub, StickSlip
+
+# A body's cffi handle refers back to the body (a reference cycle): the bodies, shapes and joints of closed plants
+# are freed by the cycle collector, at the latest here, at exit while Pymunk is still loaded (once per process: a
+# full collection at every close cost ~0.1 s in a large process, a tenth of the test suite's time).
+atexit.register(gc.collect)
 
 #: half the length of the static ground segment [m]; the loop stops a run long before |x| gets there
 GROUND_HALF_LENGTH_M = 1000.0
@@ -252,13 +258,13 @@ class PymunkPlant(Plant):
 
     def close(self) -> None:
         """Free the space now, while Pymunk is still loaded: left to the interpreter's exit, Chipmunk's free
-        callback runs after Pymunk's globals are gone and prints an ignored exception per space."""
+        callback runs after Pymunk's globals are gone and prints an ignored exception per space. (Emptied, the space
+        is freed at once; its former bodies are cycles, see the ``atexit`` above.)"""
         space = self.__dict__.pop("space", None)
         if space is not None:
             space.remove(*space.bodies, *space.shapes, *space.constraints)
         self.__dict__.pop("bodies", None)
         self.__dict__.pop("constraints", None)
-        gc.collect()
 
     def bare_run(self, n: int, tau) -> None:
         frame, wheel = self.bodies["frame"], self.bodies["wheel"]
