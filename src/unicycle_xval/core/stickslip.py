@@ -25,8 +25,6 @@ from __future__ import annotations
 
 import math
 
-from scipy.optimize import brentq
-
 from .dynamics import AnalyticModel
 
 State = tuple[float, float, float, float]
@@ -133,6 +131,8 @@ class HubIntegrator:
                 if self._event(end, tau, mode) >= 0.0:
                     y = end
                     break
+                from scipy.optimize import brentq  # here: scipy.optimize costs 0.5 s to import, events are rare
+
                 g = lambda s: self._event(self._rk4(y, tau, mode, s * left), tau, mode)  # noqa: E731
                 frac = brentq(g, 0.0, 1.0, xtol=XTOL) if g(0.0) > 0.0 else 0.0
                 if frac == 0.0 and mode != STUCK:
