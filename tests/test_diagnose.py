@@ -68,8 +68,10 @@ def test_a_lifting_wheel_is_lift_off_with_its_height_and_time(light_fig8):
 
 def test_the_reference_failing_its_scenario_is_said_at_the_top(tmp_path, capsys):
     out = tmp_path / "rep"
+    # 2 s: the frame is down by then (at full length fig8 would bring in the rider claim's own runs, 7 s)
     main(["--jobs", "1", "--no-video", "--no-plots", "--params", str(EXAMPLES / "unholdable.toml"), "--simulator", "mujoco",
-          "--scenario", "fig8-closed-loop", "--scenario", "fig14-clamped-30deg", "--out", str(out), "--quiet"])
+          "--scenario", "fig8-closed-loop", "--scenario", "fig14-clamped-30deg", "--duration", "2", "--out", str(out),
+          "--quiet"])
     summary = json.loads((out / "summary.json").read_text())
     kinds = {(n["scenario"], n["kind"]) for n in summary["reference_notes"]}
     assert {("fig8-closed-loop", "not-upright"), ("fig8-closed-loop", "saturated"),

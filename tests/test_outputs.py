@@ -61,9 +61,12 @@ def test_an_unwritable_output_folder_is_named(small_comparison, tmp_path):
 
 def test_a_killed_run_leaves_the_previous_report_intact(tmp_path):
     out = tmp_path / "rep"
-    args = [sys.executable, str(SCRIPT), "--simulator", "paper", "--no-video", "--out", str(out)]
-    assert subprocess.run(args + ["--scenario", "small-angle-5deg", "--quiet"], capture_output=True).returncode == 0
+    from unicycle_xval.cli.compare import main
+
+    args = ["--simulator", "paper", "--no-video", "--out", str(out)]
+    assert main(args + ["--scenario", "small-angle-5deg", "--jobs", "1", "--quiet"]) == 0  # the previous report
     before = _snapshot(out)
+    args = [sys.executable, str(SCRIPT), *args]
     proc = subprocess.Popen(args, stderr=subprocess.PIPE, text=True)
     assert "[1/" in proc.stderr.readline()  # the run is under way
     time.sleep(0.5)

@@ -103,14 +103,14 @@ def test_a_crashing_or_hanging_engine_fails_only_its_pair(env, tmp_path):
     # (the two crashes take both workers first: the hang and lagrange run on the workers that replace them)
     proc = _compare(env, "--simulator", "segfaults", "--simulator", "aborts", "--simulator", "hangs", "--simulator",
                     "lagrange", "--scenario", "small-angle-5deg", "--duration", "0.5", "--jobs", "2",
-                    "--pair-timeout", "8", "--no-video", "--no-plots", "--out", str(out), "--quiet")
+                    "--pair-timeout", "4", "--no-video", "--no-plots", "--out", str(out), "--quiet")
     assert proc.returncode == 1, proc.stderr
     assert time.monotonic() - t0 < 120
     results = {(r["scenario"], r["simulator"]): r for r in json.loads((out / "summary.json").read_text())["results"]}
     for scenario in ("small-angle-5deg",):
         assert results[(scenario, "lagrange")]["verdict"] == "agree"
         for sim, why in (("segfaults", "died of SIGSEGV"), ("aborts", "died of SIGABRT"),
-                         ("hangs", "did not finish within 8 s")):
+                         ("hangs", "did not finish within 4 s")):
             r = results[(scenario, sim)]
             assert r["verdict"] == "failed" and r["diagnosis_causes"] == ["engine-failed"], r
             assert why in r["diagnosis"], r["diagnosis"]
@@ -131,10 +131,11 @@ def _children(pid: int) -> list[int]:
 
 @pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM], ids=["ctrl-c", "sigterm"])
 def test_an_interrupt_leaves_the_previous_report_and_no_worker(env, tmp_path, sig):
+    from unicycle_xval.cli.compare import main
+
     out = tmp_path / "rep"
-    first = _compare(env, "--simulator", "lagrange", "--scenario", "small-angle-5deg", "--duration", "0.2",
-                     "--out", str(out), "--quiet")
-    assert first.returncode == 0, first.stderr
+    assert main(["--simulator", "lagrange", "--scenario", "small-angle-5deg", "--duration", "0.2", "--jobs", "1",
+                 "--out", str(out), "--quiet"]) == 0  # the previous report (written here: no process to start)
     before = _tree(out)
     # As from a terminal: Ctrl-C is not ignored in the run, whatever the test runner's own disposition (a test
     # runner started in the background by a non-interactive shell ignores SIGINT, and every child inherits that).

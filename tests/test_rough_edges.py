@@ -31,7 +31,7 @@ def test_a_parameter_file_from_a_windows_editor_is_read(tmp_path):
     windows.write_bytes(b"\xef\xbb\xbf[plant]\r\nmf = 15.5\r\n")
     outs = []
     for f in (plain, windows):
-        proc = _run("--simulator", "lagrange", "--scenario", "fig14-clamped-30deg", "--duration", "0.2", "--params",
+        proc = _run("--simulator", "lagrange", "--scenario", "small-angle-5deg", "--duration", "0.2", "--params",
                     str(f), "--out", str(tmp_path / f.stem), "--quiet")
         assert proc.returncode == 0, proc.stderr
         outs.append(json.loads((tmp_path / f.stem / "summary.json").read_text())["params"])
@@ -54,11 +54,12 @@ def test_a_duration_that_cannot_fit_in_memory_is_refused_up_front(tmp_path):
 
 
 def test_a_long_pair_says_how_far_it_has_got(tmp_path):
-    proc = _run("--simulator", "paper", "--scenario", "fig14-clamped-30deg", "--duration", "70", "--out",
+    # (small-angle-5deg: no claim has its own runs on it)
+    proc = _run("--simulator", "paper", "--scenario", "small-angle-5deg", "--duration", "70", "--out",
                 str(tmp_path / "o"))
     assert proc.returncode == 0, proc.stderr
-    assert "fig14-clamped-30deg / lagrange (reference): 7 of 70 s" in proc.stderr
-    assert "fig14-clamped-30deg / paper: 7 of 70 s" in proc.stderr and "paper: 63 of 70 s" in proc.stderr
+    assert "small-angle-5deg / lagrange (reference): 7 of 70 s" in proc.stderr
+    assert "small-angle-5deg / paper: 7 of 70 s" in proc.stderr and "paper: 63 of 70 s" in proc.stderr
 
 
 def test_a_users_file_in_the_report_folder_is_never_deleted(tmp_path):
