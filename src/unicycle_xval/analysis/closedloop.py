@@ -137,9 +137,17 @@ def loop_gain(A: np.ndarray, B: np.ndarray, ctrl: ControllerParams, case: str | 
     Ar, Br = A[keep, keep], B[keep]
     ip = case.phi_index - (0 if case.clamped else 1)
     z = np.exp(1j * np.asarray(w, dtype=float) * ctrl.dt)
-    eye = np.eye(Ar.shape[0])
-    P = np.array([np.linalg.solve(zi * eye - Ar, Br)[ip] for zi in z])
+    P = _resolvent(Ar, Br, z)[:, ip]
     return kt * (ctrl.Kp + b * (z - 1) / (z - a)) * P
+
+
+def _resolvent(A: np.ndarray, B: np.ndarray, z: np.ndarray) -> np.ndarray:
+    """``(z_k I - A)^-1 B`` for every ``z_k``, one row each: one stacked solve (the same LAPACK call per matrix as a
+    loop of solves, so the same numbers, without a Python loop over the thousands of frequencies)."""
+    n = A.shape[0]
+    lhs = z[:, None, None] * np.eye(n) - A
+    rhs = np.broadcast_to(np.asarray(B, dtype=complex).reshape(1, n, 1), (len(z), n, 1))
+    return np.linalg.solve(lhs, rhs)[:, :, 0]
 
 
 def _gain_limit(stable: Callable[[float], bool], upward: bool) -> float | None:
@@ -200,13 +208,12 @@ def state_feedback_margins(A: np.ndarray, B: np.ndarray, K: np.ndarray, h: float
     """:func:`margins` of the state feedback ``tau = -K x`` on the map (A, B) (an LQR), the loop broken at the
     torque: ``L(z) = K (zI - A)^-1 B``."""
     B, K = np.asarray(B, dtype=float).reshape(-1, 1), np.asarray(K, dtype=float).reshape(1, -1)
-    eye = np.eye(A.shape[0])
 
     def stable(k: float) -> bool:
         return float(np.max(np.abs(np.linalg.eigvals(A - k * B @ K)))) < 1.0
 
     def loop(w: np.ndarray) -> np.ndarray:
-        return np.array([(K @ np.linalg.solve(zi * eye - A, B))[0, 0] for zi in np.exp(1j * np.asarray(w) * h)])
+        return _resolvent(A, B[:, 0], np.exp(1j * np.asarray(w) * h)) @ K[0]
 
     return loop_margins(stable, loop, h)
 
