@@ -49,6 +49,8 @@ def test_agrees(simulator, scenario):
 #: large swing each, so that the missing mf rf^2 sin^2(phi) shows in every engine's own mass matrix); that the
 #: published model differs on every scenario is test_known_discrepancies_are_detected's.
 PUBLISHED_MODEL_SCENARIOS = ("fig7-open-loop", "fig14-clamped-30deg")
+#: their first second (the fall, the swing from -30 deg): every engine is flagged there already, at a fifth of the cost
+PUBLISHED = Matrix(configure(duration=1.0))
 
 
 @pytest.mark.conformance
@@ -57,7 +59,7 @@ def test_against_the_published_model(scenario):
     """With ``paper`` as the reference, every consistent simulator is flagged, with the published model's terms
     named (it is the reference that lacks mf rf^2 sin^2(phi)), from each engine's own mass matrix."""
     for simulator in CONSISTENT:
-        r = MATRIX.check(simulator, scenario, reference="paper", simulators=CONSISTENT)
+        r = PUBLISHED.check(simulator, scenario, reference="paper", simulators=CONSISTENT)
         assert r.verdict == "flagged" and "model" in r.causes, (simulator, r.causes)
         assert "M[phi,phi]" in {t.term for t in r.terms}, simulator
 

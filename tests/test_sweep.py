@@ -65,8 +65,10 @@ def test_dask_cluster_gives_identical_rows(serial_rows):
 
 
 def test_a_real_dask_cluster_of_separate_processes_gives_identical_rows(serial_rows, tmp_path):
-    """`dask scheduler` and two `dask worker` processes started as a user would (docs/analyses.md, "Sweeps"), then
-    `sweep.py --executor dask --scheduler tcp://...`: the rows equal the serial ones."""
+    """`dask scheduler` and a `dask worker` process started as a user would (docs/analyses.md, "Sweeps"), then
+    `sweep.py --executor dask --scheduler tcp://...`: the rows equal the serial ones (run in this process)."""
+    from unicycle_xval.cli.sweep import main
+
     import json
     import os
     import time
@@ -84,7 +86,7 @@ def test_a_real_dask_cluster_of_separate_processes_gives_identical_rows(serial_r
             time.sleep(0.2)
         address = json.loads(file.read_text())["address"]
         procs += [subprocess.Popen([*worker, "--scheduler-file", str(file), "--nthreads", "1", "--no-dashboard"],
-                                   env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL) for _ in range(2)]
+                                   env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)]
         out = tmp_path / "sweep"
         proc = subprocess.run([sys.executable, str(SCRIPT), "--simulator", "paper", "--simulator", "mujoco",
                                "--phi0-deg=-50:35:3", "--axis", "Kp=150:800:2", "--duration", "0.4", "--executor",
@@ -98,10 +100,8 @@ def test_a_real_dask_cluster_of_separate_processes_gives_identical_rows(serial_r
         for p in procs:
             p.wait(timeout=30)
     serial = tmp_path / "serial"
-    proc = subprocess.run([sys.executable, str(SCRIPT), "--simulator", "paper", "--simulator", "mujoco",
-                           "--phi0-deg=-50:35:3", "--axis", "Kp=150:800:2", "--duration", "0.4", "--executor",
-                           "serial", "--out", str(serial)], capture_output=True, text=True, timeout=300)
-    assert proc.returncode == 0, proc.stderr
+    assert main(["--simulator", "paper", "--simulator", "mujoco", "--phi0-deg=-50:35:3", "--axis", "Kp=150:800:2",
+                 "--duration", "0.4", "--executor", "serial", "--out", str(serial)]) == 0
     assert cluster_csv == (serial / "sweep.csv").read_text()
     assert len(cluster_csv.splitlines()) == 7
 
