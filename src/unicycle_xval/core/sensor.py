@@ -5,8 +5,8 @@ controller sees the same kind of measurement. Sample ``j`` is taken at ``t_j = j
 ``k`` (``t_k = k / controller rate``) the controller reads the newest sample with ``t_j + delay_s <= t_k``. The
 times are compared as exact fractions of the decimal values in the parameters (``Fraction("300.0")``), never as
 floats, so a sample due exactly at a tick is never lost to round-off; each tick's comparison is done in integers over
-the fractions' common denominator (the loop calls it every tick: ``Fraction`` arithmetic there cost 20 us a tick). Before the first sample arrives the
-controller sees the pitch the unicycle was held at, ``phi0``.
+the fractions' common denominator (the loop calls it every tick: ``Fraction`` arithmetic there cost 20 us a tick).
+Before the first sample arrives the controller sees the pitch the unicycle was held at, ``phi0``.
 
 A sample between two ticks takes the pitch from the cubic Hermite interpolant of the two ticks' pitch and pitch
 rate (exact to O(h^4), ~1e-12 rad at 1 kHz), since the plants report their state only at the ticks. Noise
