@@ -208,3 +208,14 @@ def test_derivative_is_the_rates_then_the_accelerations_with_its_defaults():
         assert model.derivative(state, 5.0, clamped=True)[2] == 0.0
         assert not np.array_equal(model.derivative(state, 5.0, actuation="motor"),
                                   model.derivative(state, 5.0, actuation="paper"))
+
+
+def test_a_model_pickles_and_its_copy_computes_the_same_accelerations():
+    """A model may be sent to a worker process: its inner-loop closure is remade on the other side."""
+    import pickle
+
+    for kind in ("paper", "lagrange"):
+        model = AnalyticModel(DEFAULT.plant, kind)
+        copy = pickle.loads(pickle.dumps(model))
+        for args in ((0.3, 0.1, -0.2, 1.5, True, False), (-1.0, 2.0, 0.5, -3.0, False, True)):
+            assert copy._acc(*args) == model._acc(*args) == AnalyticModel._acc(model, *args)

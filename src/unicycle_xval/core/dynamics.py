@@ -58,6 +58,13 @@ class AnalyticModel:
         self._grav = p.mf * p.rf * p.g
         self._acc = self._scalar_acc()  # the inner loop's: shadows the method of the same name
 
+    def __getstate__(self) -> dict:
+        return {k: v for k, v in self.__dict__.items() if k != "_acc"}  # a closure does not pickle: remade
+
+    def __setstate__(self, state: dict) -> None:
+        self.__dict__.update(state)
+        self._acc = self._scalar_acc()
+
     # --- terms of M q_ddot + C + G + D = Q -------------------------------------------------------------
     def mass_matrix(self, q: np.ndarray) -> np.ndarray:
         """M(q), 2x2 [kg m^2]."""
