@@ -145,33 +145,23 @@ class AnalyticModel:
         same bits; the attribute look-ups and the kind test were a third of its cost)."""
         p = self.plant
         a, b, m11, grav, If, mu_phi, mu_theta = self._a, self._b, self._m11, self._grav, p.If, p.mu_phi, p.mu_theta
-        m22_lagrange = If + b
+        m22_lagrange, paper = If + b, self.kind == "paper"
 
-        if self.kind == "paper":
-            def acc(phi, td, pd, tau, motor, clamped, sin=math.sin, cos=math.cos):
-                s, c = sin(phi), cos(phi)
-                m22 = If + b * c * c
-                pd2 = pd * pd
-                c2 = -b * pd2 * s * c
-                r2 = tau - c2 + grav * s - mu_phi * pd
-                if clamped:
-                    return 0.0, r2 / m22
-                m12 = a * c
-                r1 = (-tau if motor else 0.0) + a * pd2 * s - mu_theta * td
-                det = m11 * m22 - m12 * m12
-                return (m22 * r1 - m12 * r2) / det, (m11 * r2 - m12 * r1) / det
-        else:
-            def acc(phi, td, pd, tau, motor, clamped, sin=math.sin, cos=math.cos):
-                s, c = sin(phi), cos(phi)
-                m22 = m22_lagrange
-                pd2 = pd * pd
-                r2 = tau - 0.0 + grav * s - mu_phi * pd
-                if clamped:
-                    return 0.0, r2 / m22
-                m12 = a * c
-                r1 = (-tau if motor else 0.0) + a * pd2 * s - mu_theta * td
-                det = m11 * m22 - m12 * m12
-                return (m22 * r1 - m12 * r2) / det, (m11 * r2 - m12 * r1) / det
+        def acc(phi, td, pd, tau, motor, clamped, sin=math.sin, cos=math.cos):
+            s, c = sin(phi), cos(phi)
+            pd2 = pd * pd
+            if paper:
+                m22, c2 = If + b * c * c, -b * pd2 * s * c
+            else:
+                m22, c2 = m22_lagrange, 0.0
+            r2 = tau - c2 + grav * s - mu_phi * pd
+            if clamped:
+                return 0.0, r2 / m22
+            m12 = a * c
+            r1 = (-tau if motor else 0.0) + a * pd2 * s - mu_theta * td
+            det = m11 * m22 - m12 * m12
+            return (m22 * r1 - m12 * r2) / det, (m11 * r2 - m12 * r1) / det
+
         return acc
 
     def hub_rhs(self, th: float, ph: float, td: float, pd: float, tau: float, motor: bool, clamped: bool
