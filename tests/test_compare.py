@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -16,6 +17,8 @@ from unicycle_xval.core.plant import Observation
 from unicycle_xval.core.scenarios import SCENARIOS
 from unicycle_xval.core.simulators import SIMULATORS, SimulatorSpec
 from unicycle_xval.core.trajectory import Trajectory
+
+EXAMPLES = Path(__file__).resolve().parents[1] / "examples"
 
 
 def _traj(phi, x=None, name="s"):
@@ -203,11 +206,12 @@ def test_a_twenty_percent_heavier_wheel_is_caught_even_in_a_first_order_engine()
     assert [t.term for t in result.terms] == ["M[theta,theta]"] and result.causes == ["model"]
 
 
-@pytest.mark.parametrize("simulator", ["mujoco", "mujoco-contact", "pybullet", "pymunk"])
+@pytest.mark.parametrize("simulator", ["mujoco", "mujoco-contact", "pybullet", "pymunk", "drake"])
 def test_the_bar_is_built_from_the_runs_own_estimates(simulator):
     """bar = factor x (e_sim + e_ref) + floor, and the Richardson estimate e_sim is the engine's real error: within
     30 % of the measured error against the reference (whose own error is 1e-11 rad) on a fast fall and a gentle
-    closed loop, for engines of order 1 and 2. MuJoCo's soft contact is estimated at order 1, the slower of its
+    closed loop, for engines of order 1 and 2, from a twin at 2 x the step (MuJoCo), 4 x (Drake) or 5 x (PyBullet,
+    Pymunk). MuJoCo's soft contact is estimated at order 1, the slower of its
     two error sources (see its registry row): its estimate is an upper bound, within 6 x."""
     for scenario in ("fig7-open-loop", "fig8-closed-loop"):
         (r,) = compare([scenario], [simulator], params=DEFAULT).results
@@ -219,3 +223,21 @@ def test_the_bar_is_built_from_the_runs_own_estimates(simulator):
             assert r.metrics["max_abs_phi_err_deg"] <= parts["simulator"] <= 6 * r.metrics["max_abs_phi_err_deg"]
         else:
             assert parts["simulator"] == pytest.approx(r.metrics["max_abs_phi_err_deg"], rel=0.3), scenario
+
+
+def test_the_estimate_twin_is_coarser_only_where_its_step_still_resolves_the_plant():
+    """Drake's twin at 4 x its step and PyBullet's and Pymunk's at 5 x on Table 1 (fastest rate 62 1/s: the coarse
+    step times it 0.06 and 0.03); on a unicycle four times faster (examples/high-com.toml, 249 1/s) that would be
+    0.25 and 0.12, beyond the 0.1 the estimate needs, and they fall back to twice the step. MuJoCo and the
+    analytic models always use twice, and so does the cylinder ablation, whose faceted hull's error is not smooth in
+    the step."""
+    from unicycle_xval.core.params import load_params
+    from unicycle_xval.core.simulators import make_plant
+
+    expected = {"lagrange": 2.0, "mujoco": 2.0, "drake": 4.0, "pybullet": 5.0, "pymunk": 5.0, "pybullet-cylinder": 2.0}
+    assert {n: make_plant(n, DEFAULT).estimate_ratio() for n in expected} == expected
+    fast = load_params(EXAMPLES / "high-com.toml")
+    assert {n: make_plant(n, fast).estimate_ratio() for n in ("drake", "pybullet", "pymunk")} == \
+        {"drake": 2.0, "pybullet": 2.0, "pymunk": 2.0}
+    options, ratio = make_plant("drake", DEFAULT).estimate_options()
+    assert ratio == 4.0 and options["timestep"] == pytest.approx(4 * 2.5e-4)

@@ -133,10 +133,11 @@ def test_every_engine_is_within_its_bar(name):
 
 def test_the_bars_follow_the_order_of_a_first_order_engine():
     """A first-order engine (Pymunk, 10 steps per interval) puts the input's effect on the angles 1/n too high:
-    its error is ~10 % there and its own Richardson estimate says so, so the bar is 3x it."""
+    its error is ~10 % there and its own Richardson estimate (its twin at 5 x the step: 2 steps, 50 % off, exactly
+    first order) says so, so the bar is 3x it."""
     needs("pymunk")
     check = linearised("pymunk")["checks"]["free-paper"]
-    assert check["order"] == 1 and check["ratio"] == 2.0
+    assert check["order"] == 1 and check["ratio"] == 5.0
     assert check["B_block_err"][0] == pytest.approx(0.1, rel=0.05)
     assert check["B_step"][0] == pytest.approx(check["B_block_err"][0], rel=0.05)
     assert check["B_block_err"][1] < 1e-3  # the rates: O(h_engine)

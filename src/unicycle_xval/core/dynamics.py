@@ -38,6 +38,24 @@ MODEL_KINDS: tuple[str, ...] = ("paper", "lagrange")
 ACTUATIONS: tuple[str, ...] = ("paper", "motor")
 
 
+def fastest_rate(plant: PlantParams, kind: ModelKind = "lagrange", smoothing: float | None = None) -> float:
+    """A bound on the plant's fastest rate [1/s] over all pitches: what a fixed step must resolve.
+
+    With J the smallest eigenvalue of M(phi) at phi = 0 and 90 deg (where the paper model's M22 is smallest): the
+    gravity rate sqrt(mf rf g / J), the friction rate (mu_phi + mu_theta) / J, and the rate at which M changes
+    along the motion, (mf rf^2 / J) times the largest pitch rate a fall can reach, sqrt(4 mf g rf / J); with the
+    hub's cogging its detent rate sqrt(cogging_periods cogging_Nm / J), and with the smooth hub friction of width
+    ``smoothing`` [rad/s] its slope hub_static / (smoothing J). Table 1's is ~61 1/s (the velocity term).
+    """
+    model = AnalyticModel(plant, kind)
+    j = min(float(np.linalg.eigvalsh(model.mass_matrix(np.array([0.0, phi]))).min()) for phi in (0.0, np.pi / 2))
+    p = plant
+    return float(max(np.sqrt(p.mf * p.rf * p.g / j), (p.mu_phi + p.mu_theta) / j,
+                     p.mf * p.rf**2 / j * np.sqrt(4 * p.mf * p.g * p.rf / j),
+                     np.sqrt(p.cogging_periods * p.cogging_Nm / j),
+                     0.0 if smoothing is None else max(p.hub_static, p.hub_coulomb_Nm) / (smoothing * j)))
+
+
 class AnalyticModel:
     """Mass matrix, bias, gravity, friction, generalised force, accelerations and energy of one model.
 

@@ -46,7 +46,7 @@ from typing import TYPE_CHECKING, Any, Callable, ClassVar, Mapping, NamedTuple, 
 
 import numpy as np
 
-from .dynamics import ACTUATIONS, Actuation
+from .dynamics import ACTUATIONS, Actuation, fastest_rate
 from .params import Params
 
 if TYPE_CHECKING:
@@ -166,6 +166,12 @@ def torques(n: int, tau: float | Sequence[float]) -> Sequence[float]:
     return [float(t) for t in tau]
 
 
+#: The coarsest step an error-estimate run beyond twice the step may take, times the plant's fastest rate: there
+#: the next term of a first-order engine's error is ~10 % of the leading one, which the bars' factor 3 covers.
+#: Table 1 (61.8 1/s): Drake's 4 x 0.25 ms is 0.06, PyBullet's and Pymunk's 5 x 0.1 ms 0.03.
+ESTIMATE_OMEGA_H = 0.1
+
+
 class Plant(ABC):
     """Base class of every simulator (see the module docstring for the contract)."""
 
@@ -179,6 +185,9 @@ class Plant(ABC):
     OPTIONS: ClassVar[Mapping[str, Option]] = {}
     #: the engine's hidden defaults the suite's setup changes (the option ``restore`` puts them back)
     HIDDEN_DEFAULTS: ClassVar[tuple[HiddenDefault, ...]] = ()
+    #: the coarsenings the error-estimate run may use, largest first (:meth:`estimate_ratio`); beyond 2 only for an
+    #: engine whose error is first order and smooth in its step at them (measured: docs/judging.md)
+    ESTIMATE_RATIOS: ClassVar[tuple[int, ...]] = (2,)
 
     def __init__(self, params: Params, **options: Any) -> None:
         self.params = params
@@ -273,12 +282,24 @@ class Plant(ABC):
         """The options of this plant's error-estimate run and the ratio r of its resolution to this one's: the
         same plant with every numerical resolution scaled by r (its step, and whatever error scales with the
         step), so that with its order p its own error is ``max |y - y_r| / |r^p - 1|`` (Richardson; the tolerance
-        file's derived bars). Default: twice the step (r = 2) when the interval has an even number of steps, else
-        half (r = 1/2). None: the error cannot be estimated this way."""
+        file's derived bars). Default: :meth:`estimate_ratio` times the step. None: the error cannot be estimated
+        this way."""
         if "timestep" not in self.OPTIONS:
             return None
-        ratio = 2.0 if self.substeps % 2 == 0 else 0.5
+        ratio = self.estimate_ratio()
         return {**self.options, "timestep": self.timestep * ratio}, ratio
+
+    def estimate_ratio(self, ratios: Sequence[int] | None = None) -> float:
+        """The coarsening r of the error-estimate run: the largest of ``ratios`` (default :attr:`ESTIMATE_RATIOS`)
+        that divides the interval's steps and keeps the coarse step within ``ESTIMATE_OMEGA_H`` of the plant's fastest rate
+        (:func:`~unicycle_xval.core.dynamics.fastest_rate`), else 2 when the steps are even, else 1/2 (half the
+        step: a plant that steps once per interval). A larger r costs less (the twin takes 1/r of the run's
+        steps) and estimates the same error while both steps are in the asymptotic range."""
+        for r in self.ESTIMATE_RATIOS if ratios is None else ratios:
+            if r > 2 and self.substeps % r == 0 and \
+                    r * self.timestep * fastest_rate(self.params.plant) <= ESTIMATE_OMEGA_H:
+                return float(r)
+        return 2.0 if self.substeps % 2 == 0 else 0.5
 
     def bare_run(self, n: int, tau: float | Sequence[float]) -> None:
         """For ``scripts/bench.py``: ``n`` control intervals of engine calls only (what ``advance`` costs without

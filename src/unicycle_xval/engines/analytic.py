@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..core.dynamics import MODEL_KINDS, Actuation, AnalyticModel, ModelKind
+from ..core.dynamics import MODEL_KINDS, Actuation, AnalyticModel, ModelKind, fastest_rate
 from ..core.params import Params
 from ..core.plant import DynamicsTerms, Observation, Option, Plant, one_of, optional, positive, torques
 from ..core.stickslip import HubIntegrator
@@ -28,21 +28,8 @@ MAX_SUBSTEPS = 200
 
 def auto_substeps(params: Params, kind: ModelKind, smoothing: float | None = None) -> int:
     """Sub-steps per control interval so that h * omega_max <= OMEGA_H (at least 2, at most MAX_SUBSTEPS:
-    ValueError beyond, naming the time scale).
-
-    omega_max bounds the plant's fastest rate over all pitches, with J the smallest eigenvalue of M(phi) at
-    phi = 0 and 90 deg (where the paper model's M22 is smallest): the gravity rate sqrt(mf rf g / J), the
-    friction rate (mu_phi + mu_theta) / J, and the rate at which M changes along the motion, (mf rf^2 / J) times
-    the largest pitch rate a fall can reach, sqrt(4 mf g rf / J); with the hub's cogging its detent rate
-    sqrt(cogging_periods cogging_Nm / J), and with the smooth hub friction of width ``smoothing`` [rad/s] its
-    slope hub_static / (smoothing J).
-    """
-    model = AnalyticModel(params.plant, kind)
-    j = min(float(np.linalg.eigvalsh(model.mass_matrix(np.array([0.0, phi]))).min()) for phi in (0.0, np.pi / 2))
-    p = params.plant
-    omega = max(np.sqrt(p.mf * p.rf * p.g / j), (p.mu_phi + p.mu_theta) / j,
-                p.mf * p.rf**2 / j * np.sqrt(4 * p.mf * p.g * p.rf / j), np.sqrt(p.cogging_periods * p.cogging_Nm / j),
-                0.0 if smoothing is None else max(p.hub_static, p.hub_coulomb_Nm) / (smoothing * j))
+    ValueError beyond, naming the time scale); omega_max is :func:`~unicycle_xval.core.dynamics.fastest_rate`."""
+    omega = fastest_rate(params.plant, kind, smoothing)
     n = max(2, int(np.ceil(params.controller.dt * omega / OMEGA_H)))
     if n > MAX_SUBSTEPS:
         raise ValueError(

@@ -109,6 +109,9 @@ class DrakePlant(Plant):
     """
 
     engine = "Drake"
+    #: first order and smooth in the step: the twin at 4-5 x the step estimates what the one at 2 x does (within
+    #: 0.6 % on every smooth scenario of Table 1, docs/judging.md) at half its cost
+    ESTIMATE_RATIOS = (5, 4, 2)
     OPTIONS = {
         "contact": Option(False, boolean, "roll on a half-space by point contact instead of the coupler"),
         "timestep": Option(DEFAULT_TIMESTEP, positive, "SAP step [s]; must divide the control interval"),

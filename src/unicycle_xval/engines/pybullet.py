@@ -47,7 +47,7 @@ from __future__ import annotations
 import math
 import os
 import tempfile
-from typing import Any
+from typing import Any, Sequence
 
 import numpy as np
 
@@ -74,6 +74,9 @@ class PybulletPlant(Plant):
 
     engine = "PyBullet"
     diagnostic_names = ("slip_m", "penetration_m", "normal_force_N")
+    #: first order and smooth in the step: the twin at 4-5 x the step estimates what the one at 2 x does (within
+    #: 0.6 % on every smooth scenario of Table 1, docs/judging.md) at half its cost
+    ESTIMATE_RATIOS = (5, 4, 2)
     OPTIONS = {
         "wheel_shape": Option("sphere", one_of(*WHEEL_SHAPES), "the wheel's collision geometry"),
         "timestep": Option(1e-4, positive, "engine step [s]; must divide the control interval"),
@@ -408,6 +411,12 @@ class PybulletPlant(Plant):
         if "timestep" not in self.restored:
             return super().estimate_options()
         return {**self.options, "restored_timestep": self.timestep * 0.5}, 0.5
+
+    def estimate_ratio(self, ratios: Sequence[int] | None = None) -> float:
+        """The base class's, but at most twice the step for a cylinder wheel or a user's URDF: a faceted hull's
+        error is not smooth in the step (the cylinder ablation's: a finer step makes it worse)."""
+        smooth = self.options["wheel_shape"] == "sphere" and self.options["urdf_file"] is None
+        return super().estimate_ratio(ratios if smooth else (2,))
 
     def bare_run(self, n: int, tau) -> None:
         pb, cid, body = pybullet, self.client, self.body

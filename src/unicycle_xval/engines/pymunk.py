@@ -109,6 +109,9 @@ class PymunkPlant(Plant):
 
     engine = "Pymunk"
     diagnostic_names = ("slip_m", "penetration_m", "hinge_gap_m")
+    #: first order and smooth in the step: the twin at 4-5 x the step estimates what the one at 2 x does (within
+    #: 0.6 % on every smooth scenario of Table 1, docs/judging.md) at half its cost
+    ESTIMATE_RATIOS = (5, 4, 2)
     OPTIONS = {
         "timestep": Option(1e-4, positive, "Pymunk step [s]; must divide the control interval"),
         "iterations": Option(50, whole(1), "impulse-solver passes per step"),

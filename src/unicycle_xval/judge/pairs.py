@@ -75,6 +75,7 @@ class _Plants:
     def __init__(self, options: Mapping[str, Mapping[str, Any]]) -> None:
         self.options = options  # by simulator: those of the task in hand (an ablation varies them per task)
         self._built: dict[tuple[str, bool, Params, str], Plant | Exception | None] = {}
+        self._ratios: dict[tuple[str, bool, Params, str], float] = {}
 
     def _key(self, name: str, twin: bool, params: Params) -> tuple[str, bool, Params, str]:
         return name, twin, params, repr(sorted(self.options.get(name, {}).items()))
@@ -103,12 +104,13 @@ class _Plants:
             else:
                 options, ratio = est
                 twin = type(plant)(params, restore=tuple(sorted(plant.restored)), **options)  # the same defaults
-                twin.name, twin._ratio = name, ratio
+                twin.name = name
                 self._built[key] = twin
+                self._ratios[key] = ratio  # kept here, not on the twin: an adapter's attributes are its own
         twin = self._built[key]
         if isinstance(twin, Exception):
             raise twin
-        return None if twin is None else (twin, twin._ratio)
+        return None if twin is None else (twin, self._ratios[key])
 
     def close(self) -> None:
         for plant in self._built.values():
