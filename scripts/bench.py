@@ -11,7 +11,8 @@
 5. Sweep throughput, serial against a process pool on every core (target: parallel efficiency >= 80 %).
 6. The default run's time accounted for (its ``timings.json``: the references, the pairs' runs, error estimates,
    judging and diagnosis summed over the workers, the claims, the report), against its physical floor, the
-   simulators' own runs divided over the workers (target <= 1.25x). ``--only split`` runs just this one.
+   simulators' own runs divided over the workers (target <= 1.25x), and against the runs with their
+   error-estimate twins (the engine work the derived bars need). ``--only split`` runs just this one.
 7. The cost of one interval's Jacobian along the trajectory, each engine's own route against the plant contract's
    central differences of the same model, side by side at the same states (MuJoCo's mjd_transitionFD, Drake's
    AutoDiffXd; Pinocchio's continuous derivatives against the analytic model's). ``--only jacobians``.
@@ -60,13 +61,18 @@ def _timed(fn) -> float:
     return time.perf_counter() - t0
 
 
-def _interleaved(repeats: int, **fns) -> dict[str, float]:
-    """Median time of each function, run in turn ``repeats`` times."""
+def _interleaved(repeats: int, best: bool = False, **fns) -> dict[str, float]:
+    """Median time of each function, run in turn ``repeats`` times (``best``: also ``"<name>_best"``, the
+    fastest of them: on a shared machine noise only ever adds time, so the fastest of interleaved repeats is the
+    least disturbed measure of each, as Python's timeit documentation advises)."""
     times: dict[str, list[float]] = {k: [] for k in fns}
     for _ in range(repeats):
         for k, fn in fns.items():
             times[k].append(_timed(fn))
-    return {k: statistics.median(v) for k, v in times.items()}
+    out = {k: statistics.median(v) for k, v in times.items()}
+    if best:
+        out.update({f"{k}_best": min(v) for k, v in times.items()})
+    return out
 
 
 def harness_overhead(repeats: int) -> dict[str, dict[str, float]]:
@@ -83,9 +89,10 @@ def harness_overhead(repeats: int) -> dict[str, dict[str, float]]:
             plant.reset(SCENARIO.initial_state, clamped=False, actuation="motor")
             plant.bare_run(n, taus)
 
-        t = _interleaved(repeats, harness=harness, bare=engine)
+        t = _interleaved(repeats, best=True, harness=harness, bare=engine)
         plant.close()
-        out[name] = {"harness_s": t["harness"], "bare_s": t["bare"], "ratio": t["harness"] / t["bare"]}
+        out[name] = {"harness_s": t["harness"], "bare_s": t["bare"], "ratio": t["harness"] / t["bare"],
+                     "best_ratio": t["harness_best"] / t["bare_best"]}
     return out
 
 
@@ -142,8 +149,12 @@ def default_run_split(jobs: int) -> dict[str, Any]:
         total = time.perf_counter() - t0
         timing = json.loads((Path(tmp) / "rep" / "timings.json").read_text())
     runs = timing["workers"]["run_s"] + sum(r["run_s"] for r in timing["references"])
+    estimates = timing["workers"]["estimate_s"] + sum(r["estimate_s"] for r in timing["references"])
     floor = runs / max(1, jobs)
+    # The derived bars need every pair's error-estimate twin: the engine work of a judged run is both.
+    judged = (runs + estimates) / max(1, jobs)
     return {"jobs": jobs, "whole_run_s": total, "floor_s": floor, "ratio": total / floor,
+            "floor_with_estimates_s": judged, "ratio_with_estimates": total / judged,
             "wall": timing["wall"], "workers": timing["workers"], "sections": timing["sections"]}
 
 
@@ -173,7 +184,8 @@ def main() -> int:
         r = harness_overhead(args.repeats)
         for name, h in r.items():
             print(f"{'harness overhead, ' + name:52s} {h['ratio']:7.3f}x {'<= 1.10':>8s}   "
-                  f"({h['harness_s'] * 1e3:.0f} ms vs {h['bare_s'] * 1e3:.0f} ms)")
+                  f"({h['harness_s'] * 1e3:.0f} ms vs {h['bare_s'] * 1e3:.0f} ms; "
+                  f"fastest of each {h['best_ratio']:.3f}x)")
         out = Path(args.out)
         out.parent.mkdir(parents=True, exist_ok=True)
         out.write_text(json.dumps({"harness_overhead": r, "versions": package_versions()}, indent=2) + "\n")
@@ -215,7 +227,8 @@ def main() -> int:
     print(f"\n{'figure':52s} {'ratio':>8s} {'target':>8s}")
     for name, r in results["harness_overhead"].items():
         print(f"{'harness overhead, ' + name:52s} {r['ratio']:7.3f}x {'<= 1.10':>8s}   "
-              f"({r['harness_s'] * 1e3:.0f} ms vs {r['bare_s'] * 1e3:.0f} ms)")
+              f"({r['harness_s'] * 1e3:.0f} ms vs {r['bare_s'] * 1e3:.0f} ms; "
+              f"fastest of each {r['best_ratio']:.3f}x)")
     r = results["reference_vs_mujoco"]
     print(f"{'analytic reference / mujoco (fig8-closed-loop-motor)':52s} {r['ratio']:7.3f}x {'<= 0.5':>8s}   "
           f"({r['lagrange_s'] * 1e3:.0f} ms vs {r['mujoco_s'] * 1e3:.0f} ms; error {r['lagrange_error_rad']:.1e} rad)")
@@ -271,7 +284,9 @@ def _print_jacobians(rows: list[dict[str, Any]]) -> None:
 
 def _print_split(r: dict[str, Any]) -> None:
     print(f"\ndefault run on {r['jobs']} workers: {r['whole_run_s']:.1f} s, {r['ratio']:.2f}x its floor "
-          f"({r['floor_s']:.1f} s: the simulators' own runs over the workers; target <= 1.25x)")
+          f"({r['floor_s']:.1f} s: the simulators' own runs over the workers; target <= 1.25x), "
+          f"{r['ratio_with_estimates']:.2f}x the runs with their error-estimate twins "
+          f"({r['floor_with_estimates_s']:.1f} s)")
     for k, v in r["wall"].items():
         print(f"  wall   {k:24s} {v:7.2f} s")
     for k, v in r["workers"].items():

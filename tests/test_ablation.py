@@ -124,3 +124,58 @@ def test_the_ablation_command_writes_its_table_and_refuses_bad_input(dragged, tm
         err = capsys.readouterr().err
         assert err.startswith("ablation.py: error: ") and message in err, err
     assert not (tmp_path / "no").exists()
+
+
+#: A free and a clamped scenario, short; and Table 1 with dry friction at the hub (its friction constraint is then
+#: read: no frictionloss default may be inert).
+INERT_CASES = [(dataclasses.replace(SCENARIOS[n], duration_s=0.2), p)
+               for n in ("fig8-closed-loop", "fig14-clamped-30deg")
+               for p in (DEFAULT, DEFAULT.replace(plant={"hub_coulomb_Nm": 0.05, "hub_static_Nm": 0.08}))]
+
+
+@pytest.mark.parametrize("simulator", ENGINES)
+def test_a_default_declared_not_read_leaves_the_run_and_its_twin_the_same_bit_for_bit(simulator):
+    """What the ablation does not run again (``Plant.inert_defaults``: the contact's settings without a contact,
+    the equalities' with none active, the hub friction constraint's without dry friction) must be what restoring
+    it does to the run: nothing, in the run and in its error-estimate twin."""
+    from unicycle_xval.core.loop import simulate
+    from unicycle_xval.core.simulators import make_plant
+
+    declared = set()
+    for sc, params in INERT_CASES:
+        with make_plant(simulator, params) as plant:
+            inert = plant.inert_defaults(clamped=sc.clamped)
+            twin_options, _ = plant.estimate_options()
+            base = simulate(plant, sc, params)
+        if params.plant.hub_coulomb_Nm > 0:
+            assert not {"frictionloss-solref", "frictionloss-solimp"} & inert.keys()
+        assert inert.keys() <= {d.name for d in ablation.hidden_defaults(simulator)}
+        assert all(why for why in inert.values())
+        with make_plant(simulator, params, **twin_options) as twin:
+            base_twin = simulate(twin, sc, params)
+        for name in inert:
+            declared.add(name)
+            with make_plant(simulator, params, restore=(name,)) as plant:
+                run = simulate(plant, sc, params)
+                options, _ = plant.estimate_options()
+            with make_plant(simulator, params, restore=(name,), **options) as twin:
+                run_twin = simulate(twin, sc, params)
+            for a, b in ((run, base), (run_twin, base_twin)):
+                assert a.state.tobytes() == b.state.tobytes() and a.x.tobytes() == b.x.tobytes(), (name, sc.name)
+    if simulator in ("mujoco", "drake", "pybullet", "pymunk"):
+        assert declared, "the engine's contact settings are not read on the clamped rig"
+
+
+def test_the_ablation_reports_a_default_not_read_as_the_suites_own_run():
+    """On the clamped rig Pymunk's contact settings are not read: their rows are the suite's own result (its
+    metrics exactly), not run again, and say why; a setting that is read is run."""
+    sc = dataclasses.replace(SCENARIOS["fig14-clamped-30deg"], duration_s=0.2)
+    result = ablation.run(["pymunk"], DEFAULT, scenarios=[sc])
+    rows = {r.default.name: r.result for r in result.rows}
+    assert set(rows) == {d.name for d in ablation.hidden_defaults("pymunk")}  # every row, as before
+    base = result.baseline[("pymunk", sc.name)]
+    for name in ("collision-slop", "shape-friction"):
+        assert rows[name].metrics["max_abs_phi_err_deg"] == base and rows[name].verdict == "agree"
+        assert "the suite's own run bit for bit, as it is not read here (no wheel-ground contact" in \
+            rows[name].diagnosis and "defaults" not in rows[name].causes
+    assert "not read" not in rows["iterations"].diagnosis  # read on the rig: run

@@ -291,15 +291,22 @@ class Plant(ABC):
 
     def estimate_ratio(self, ratios: Sequence[int] | None = None) -> float:
         """The coarsening r of the error-estimate run: the largest of ``ratios`` (default :attr:`ESTIMATE_RATIOS`)
-        that divides the interval's steps and keeps the coarse step within ``ESTIMATE_OMEGA_H`` of the plant's fastest rate
-        (:func:`~unicycle_xval.core.dynamics.fastest_rate`), else 2 when the steps are even, else 1/2 (half the
-        step: a plant that steps once per interval). A larger r costs less (the twin takes 1/r of the run's
-        steps) and estimates the same error while both steps are in the asymptotic range."""
+        that divides the interval's steps and keeps the coarse step times the plant's fastest rate
+        (:func:`~unicycle_xval.core.dynamics.fastest_rate`) within :data:`ESTIMATE_OMEGA_H`, else 2 when the steps
+        are even, else 1/2 (half the step: a plant that steps once per interval). A larger r costs less (the twin
+        takes 1/r of the run's steps) and estimates the same error while both steps are in the asymptotic range."""
         for r in self.ESTIMATE_RATIOS if ratios is None else ratios:
             if r > 2 and self.substeps % r == 0 and \
                     r * self.timestep * fastest_rate(self.params.plant) <= ESTIMATE_OMEGA_H:
                 return float(r)
         return 2.0 if self.substeps % 2 == 0 else 0.5
+
+    def inert_defaults(self, *, clamped: bool) -> dict[str, str]:
+        """The hidden defaults this plant never reads in a run on the clamped rig (or rolling free), each with
+        why: restored, such a default leaves the run and its error-estimate twin the same bit for bit
+        (``tests/test_ablation.py`` runs every one), so the ablation reports the suite's own result for it instead
+        of running the same thing again. Default: none."""
+        return {}
 
     def bare_run(self, n: int, tau: float | Sequence[float]) -> None:
         """For ``scripts/bench.py``: ``n`` control intervals of engine calls only (what ``advance`` costs without

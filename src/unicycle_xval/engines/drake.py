@@ -135,6 +135,16 @@ class DrakePlant(Plant):
             options["restored_timestep_scale"] *= ratio
         return options, ratio
 
+    def inert_defaults(self, *, clamped: bool) -> dict[str, str]:
+        """Without a tyre contact (the coupler, or the clamped rig) the contact settings (SAP's near-rigid
+        threshold is its regularisation of stiff contacts)."""
+        if self.contact and not clamped:
+            return {}
+        why = "no tyre contact here (" + ("the clamped rig holds the tyre off the ground" if self.contact
+                                          else "it rolls by a coupler constraint") + ")"
+        return dict.fromkeys(("discrete-contact-approximation", "contact-model", "sap-near-rigid-threshold",
+                              "point-contact-stiffness", "default-friction"), why)
+
     # --- build ----------------------------------------------------------------------------------------------
     def _build(self) -> None:
         o, p = self.options, self.params.plant

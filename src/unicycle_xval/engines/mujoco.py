@@ -99,6 +99,27 @@ class MujocoPlant(Plant):
         o["contact_timeconst_scale"] *= ratio
         return o, ratio
 
+    def inert_defaults(self, *, clamped: bool) -> dict[str, str]:
+        """Without a tyre contact (the ideal-rolling model, or the clamped rig, which takes the tyre out of
+        collision) the contact settings; with the tyre rolling on its contact, the equalities' (none is active);
+        without dry friction at the hub, the friction constraint's. None for a user's model file."""
+        if self.model_file is not None:
+            return {}
+        inert: dict[str, str] = {}
+        if not self.contact or clamped:
+            inert.update(dict.fromkeys(("pyramidal-cone", "impratio", "contact-solref", "contact-solimp",
+                                        "contact-priority"),
+                                       "no tyre contact here (" + ("the clamped rig takes the tyre out of collision"
+                                                                   if self.contact else "it rolls by an equality")
+                                       + ")"))
+        else:
+            inert.update(dict.fromkeys(("equality-solref", "equality-solimp"),
+                                       "no equality is active (the tyre rolls on its contact)"))
+        if not self.hub.dry:
+            inert.update(dict.fromkeys(("frictionloss-solref", "frictionloss-solimp"),
+                                       "no dry friction at the hub in these parameters (no friction constraint)"))
+        return inert
+
     def _build(self) -> None:
         o = self.options
         if "timestep" in self.restored:  # the restored default wins over the option
@@ -242,14 +263,15 @@ class MujocoPlant(Plant):
             mujoco.mj_step(m, d, nstep=self.substeps)
 
     def _observe(self) -> Observation:
+        # qpos and qvel read once each (every attribute access makes a new view): 0.5 us instead of 1.2 per sample
         d, q, v = self.data, self._qadr, self._vadr
-        x = float(d.qpos[q["slide_x"]])
-        state = planar.from_joints(float(d.qpos[q["pitch"]]), float(d.qpos[q["wheel_hinge"]]),
-                                   float(d.qvel[v["pitch"]]), float(d.qvel[v["wheel_hinge"]]))
+        qpos, qvel = d.qpos.tolist(), d.qvel.tolist()
+        x = qpos[q["slide_x"]]
+        state = planar.from_joints(qpos[q["pitch"]], qpos[q["wheel_hinge"]], qvel[v["pitch"]], qvel[v["wheel_hinge"]])
         theta = state[0]
         rw = self.rw
         if self.contact:
-            depth = rw - (self._axle_height + float(d.qpos[q["slide_z"]]))
+            depth = rw - (self._axle_height + qpos[q["slide_z"]])
             diags = {"slip_m": x - rw * theta, "penetration_m": depth, "traction_ratio": self._traction_ratio()}
         else:
             diags = {"constraint_residual_m": planar.constraint_residual(x, theta, rw, clamped=self.clamped)}

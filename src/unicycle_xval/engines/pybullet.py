@@ -412,6 +412,12 @@ class PybulletPlant(Plant):
             return super().estimate_options()
         return {**self.options, "restored_timestep": self.timestep * 0.5}, 0.5
 
+    def inert_defaults(self, *, clamped: bool) -> dict[str, str]:
+        """On the clamped rig (the wheel held off the ground) the contact's settings; none for a user's URDF."""
+        if not clamped or self.options["urdf_file"] is not None:
+            return {}
+        return dict.fromkeys(("contact-slop", "lateral-friction"), "no wheel-ground contact on the clamped rig")
+
     def estimate_ratio(self, ratios: Sequence[int] | None = None) -> float:
         """The base class's, but at most twice the step for a cylinder wheel or a user's URDF: a faceted hull's
         error is not smooth in the step (the cylinder ablation's: a finer step makes it worse)."""

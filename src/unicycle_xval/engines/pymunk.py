@@ -252,6 +252,13 @@ class PymunkPlant(Plant):
         self._run(self.space, self.bodies, self.constraints, self._stick, tau, self._motor, self.clamped, self._h,
                   self.substeps)
 
+    def inert_defaults(self, *, clamped: bool) -> dict[str, str]:
+        """On the clamped rig (the wheel a kinematic body, which Chipmunk does not collide with the static
+        ground) the contact's settings."""
+        if not clamped:
+            return {}
+        return dict.fromkeys(("collision-slop", "shape-friction"), "no wheel-ground contact on the clamped rig")
+
     def estimate_options(self) -> tuple[dict[str, Any], float] | None:
         """The base class's (twice or half the step); with the timestep default restored (one step per control
         interval) half that step, through ``restored_timestep``."""

@@ -12,6 +12,7 @@ the same metrics, bars and diagnosis as a compared pair, and the rows are sorted
 from __future__ import annotations
 
 import math
+import copy
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Callable, Mapping, Sequence
@@ -23,7 +24,7 @@ from ..core.plant import HiddenDefault
 from ..report.document import Block, Heading, Table, Text
 from ..judge.results import PairResult
 from ..core.scenarios import SCENARIOS, Scenario
-from ..core.simulators import get_simulator
+from ..core.simulators import get_simulator, make_plant
 from ..judge.tolerances import Tolerances, load_tolerances
 
 #: The ideal-plant scenarios: the defaults' cost on the plant every engine models (the open-question scenarios
@@ -141,16 +142,31 @@ def run(simulators: Sequence[str], params: Params, *, scenarios: Sequence[Scenar
     base = {name: dict(o) for name, o in (options or {}).items()}
     runner = PairRunner(base)
     tasks, meta = [], []
+    plan: list[tuple[str, HiddenDefault, int, str | None]] = []  # each row: its task, or (inert) its baseline's and why
     try:
         for sc in scenarios:
             own = sc.params_for(params)
             ref = runner.reference(reference, sc, own)
             for sim in simulators:
-                if hidden_defaults(sim):  # the suite's own setup, nothing restored: what each row is set against
-                    tasks.append(PairTask(len(tasks), sc, sim, reference, own, own, base, tolerances, ref))
-                    meta.append((sim, None))
+                if not hidden_defaults(sim):
+                    continue
+                # the suite's own setup, nothing restored: what each row is set against
+                baseline = len(tasks)
+                tasks.append(PairTask(baseline, sc, sim, reference, own, own, base, tolerances, ref))
+                meta.append((sim, None))
+                try:
+                    with make_plant(sim, own, **base.get(sim, {})) as plant:
+                        unread = plant.inert_defaults(clamped=sc.clamped)
+                except Exception:  # noqa: BLE001 - it does not build: every row runs, and fails, as a pair would
+                    unread = {}
                 for d in hidden_defaults(sim):
+                    if d.name in unread:  # the same run bit for bit: the baseline's result, said so
+                        plan.append((sim, d, baseline, unread[d.name]))
+                        if progress:
+                            progress(f"{sc.name} / {sim} / {d.name} (not read here)")
+                        continue
                     opts = {**base, sim: {**base.get(sim, {}), "restore": (d.name,)}}
+                    plan.append((sim, d, len(tasks), None))
                     tasks.append(PairTask(len(tasks), sc, sim, reference, own, own, opts, tolerances, ref))
                     meta.append((sim, d))
         if jobs <= 1:
@@ -165,16 +181,21 @@ def run(simulators: Sequence[str], params: Params, *, scenarios: Sequence[Scenar
             results = run_pairs(tasks, jobs=jobs, progress=progress)
     finally:
         runner.close()
-    rows = [Row(sim, d, _named(r, d)) for (sim, d), r in zip(meta, results) if d is not None]
+    rows = [Row(sim, d, _named(results[i] if why is None else copy.deepcopy(results[i]), d, inert=why))
+            for sim, d, i, why in plan]
     rows.sort(key=lambda r: (r.simulator, -_effect(r)))
     baseline = {(sim, r.scenario): _effect(r) for (sim, d), r in zip(meta, results) if d is None}
     return Ablation(rows, baseline)
 
 
-def _named(result: PairResult, d: HiddenDefault) -> PairResult:
-    """The pair's diagnosis, led by the default that was restored (the one thing changed from the suite's setup)."""
+def _named(result: PairResult, d: HiddenDefault, inert: str | None = None) -> PairResult:
+    """The pair's diagnosis, led by the default that was restored (the one thing changed from the suite's setup);
+    ``inert``: why the plant never reads it here (the run is the suite's own, not run again)."""
     lead = f"With {d.name} restored ({d.engine_value}; the suite: {d.suite_value})"
-    if result.verdict == "agree":
+    if inert is not None:
+        result.diagnosis = f"{lead}: the suite's own run bit for bit, as it is not read here ({inert})" + (
+            "." if result.verdict == "agree" else f": {result.diagnosis}")
+    elif result.verdict == "agree":
         result.diagnosis = f"{lead}: still within the bar."
     else:
         result.diagnosis = f"{lead}: {result.diagnosis}"
