@@ -12,7 +12,7 @@ from __future__ import annotations
 
 import math
 import time
-from typing import Any, Callable, Mapping, Sequence
+from typing import Any, Callable, Iterator, Mapping, Sequence
 
 from ..core.modelcard import AS_WRITTEN, PLANT_KEYS, SAME, ModelCard
 from .pairs import (  # noqa: F401
@@ -81,32 +81,43 @@ def compare(
     notes: list[Note] = []
     runner = PairRunner(simulator_options)
     reference_timing: list[dict[str, Any]] = []
-    t0 = time.perf_counter()
-    try:
-        tasks = []
+    tasks: list[PairTask] = []
+    refs_s = 0.0
+
+    def pair_tasks() -> Iterator[PairTask]:
+        """Each scenario's reference, then its pairs: drawn as the workers come free, so that with ``jobs`` > 1
+        the next scenario's reference is computed here while the workers run the pairs before it."""
+        nonlocal refs_s
         for item in scenarios:
             scenario = SCENARIOS[item] if isinstance(item, str) else item
             used[scenario.name] = scenario
             own = scenario.params_for(params)  # the scenario's variant of the parameters, if it has one
+            t_ref = time.perf_counter()
             r = runner.reference(reference, scenario, own, verbose=verbose)
+            refs_s += time.perf_counter() - t_ref
             refs[scenario.name] = r.traj
             reference_timing.append({"scenario": scenario.name, **r.timing})
-            notes += r.notes
-            tasks += [PairTask(len(tasks) + i, scenario, sim, reference, own,
-                               scenario.params_for(simulator_params.get(sim, params)), simulator_options, tolerances,
-                               r, verbose) for i, sim in enumerate(simulators)]
-        t_refs = time.perf_counter()
+            notes.extend(r.notes)
+            for sim in simulators:
+                tasks.append(PairTask(len(tasks), scenario, sim, reference, own,
+                                      scenario.params_for(simulator_params.get(sim, params)), simulator_options,
+                                      tolerances, r, verbose))
+                yield tasks[-1]
+
+    t0 = time.perf_counter()
+    try:
         if jobs <= 1:
             results = []
-            for task in tasks:
+            for task in pair_tasks():
                 results.append(runner.run(task))
                 if progress:
                     progress(f"{task.scenario.name} / {task.simulator}")
         else:
-            results = run_pairs(tasks, jobs=jobs, timeout=pair_timeout, progress=progress)
+            results = run_pairs(pair_tasks(), jobs=jobs, timeout=pair_timeout, progress=progress)
     finally:
         runner.close()
-    timings = {"references_wall_s": t_refs - t0, "pairs_wall_s": time.perf_counter() - t_refs, "jobs": jobs,
+    # the references are computed between the pairs: their own time, and the rest of the phase
+    timings = {"references_wall_s": refs_s, "pairs_wall_s": time.perf_counter() - t0 - refs_s, "jobs": jobs,
                "references": reference_timing}
     by_scenario_notes = {sc: [n for n in notes if n.scenario == sc] for sc in used}
     for task, result in zip(tasks, results):

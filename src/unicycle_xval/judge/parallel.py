@@ -15,7 +15,7 @@ import signal
 import time
 import traceback
 from multiprocessing.connection import Connection, wait
-from typing import Callable, Sequence
+from typing import Callable, Iterable
 
 from .metrics import FAILED_METRICS
 from .pairs import PairRunner
@@ -95,12 +95,27 @@ class _Worker:
             self.conn.close()
 
 
-def run_pairs(tasks: Sequence, *, jobs: int, timeout: float | None = None,
+def run_pairs(tasks: Iterable, *, jobs: int, timeout: float | None = None,
               progress: Callable[[str], None] | None = None) -> list[PairResult]:
     """Every task's result, in the tasks' order, from up to ``jobs`` worker processes (see the module
-    docstring)."""
+    docstring). ``tasks`` may be an iterator: the next task is drawn from it while the workers are busy, so what
+    it computes to make a task (the comparison's references) overlaps their pairs."""
     ctx = multiprocessing.get_context("spawn")
-    pending = list(reversed(tasks))
+    source = iter(tasks)
+    order: list = []  # the tasks drawn so far, in order
+    pending: list = []  # drawn and not yet given, first out first
+    exhausted = False
+
+    def draw() -> bool:
+        nonlocal exhausted
+        task = None if exhausted else next(source, None)
+        if task is None:
+            exhausted = True
+            return False
+        order.append(task)
+        pending.insert(0, task)
+        return True
+
     results: dict[int, PairResult] = {}
     workers: list[_Worker] = []
 
@@ -110,14 +125,20 @@ def run_pairs(tasks: Sequence, *, jobs: int, timeout: float | None = None,
             progress(f"{task.scenario.name} / {task.simulator}")
 
     try:
-        while pending or any(w.task is not None for w in workers):
-            while pending and sum(w.task is not None for w in workers) < jobs:
+        while True:
+            while sum(w.task is not None for w in workers) < jobs and (pending or draw()):
                 idle = next((w for w in workers if w.task is None), None)
                 if idle is None:
                     idle = _Worker(ctx)
                     workers.append(idle)
                 idle.give(pending.pop())
+            if not pending:
+                draw()  # the next one now, while every worker is busy
             busy = [w for w in workers if w.task is not None]
+            if not busy:
+                if pending:
+                    continue
+                break
             ready = wait([w.conn for w in busy] + [w.process.sentinel for w in busy], timeout=POLL_S)
             for w in busy:
                 if w.conn in ready or w.conn.poll():
@@ -147,4 +168,4 @@ def run_pairs(tasks: Sequence, *, jobs: int, timeout: float | None = None,
         raise
     for w in workers:
         w.stop()
-    return [results[t.index] for t in tasks]
+    return [results[t.index] for t in order]
