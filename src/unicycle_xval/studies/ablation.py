@@ -15,7 +15,7 @@ import math
 import copy
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, Callable, Mapping, Sequence
+from typing import Any, Callable, Iterator, Mapping, Sequence
 
 from ..judge.pairs import PairRunner, PairTask
 from ..judge.parallel import run_pairs
@@ -141,9 +141,12 @@ def run(simulators: Sequence[str], params: Params, *, scenarios: Sequence[Scenar
     tolerances = tolerances or load_tolerances()
     base = {name: dict(o) for name, o in (options or {}).items()}
     runner = PairRunner(base)
-    tasks, meta = [], []
+    tasks: list[PairTask] = []
+    meta: list[tuple[str, HiddenDefault | None]] = []
     plan: list[tuple[str, HiddenDefault, int, str | None]] = []  # each row: its task, or (inert) its baseline's and why
-    try:
+
+    def ablation_tasks() -> Iterator[PairTask]:
+        """Each scenario's reference, then its tasks: drawn as the workers come free (as the comparison's)."""
         for sc in scenarios:
             own = sc.params_for(params)
             ref = runner.reference(reference, sc, own)
@@ -154,6 +157,7 @@ def run(simulators: Sequence[str], params: Params, *, scenarios: Sequence[Scenar
                 baseline = len(tasks)
                 tasks.append(PairTask(baseline, sc, sim, reference, own, own, base, tolerances, ref))
                 meta.append((sim, None))
+                yield tasks[-1]
                 try:
                     with make_plant(sim, own, **base.get(sim, {})) as plant:
                         unread = plant.inert_defaults(clamped=sc.clamped)
@@ -169,16 +173,19 @@ def run(simulators: Sequence[str], params: Params, *, scenarios: Sequence[Scenar
                     plan.append((sim, d, len(tasks), None))
                     tasks.append(PairTask(len(tasks), sc, sim, reference, own, own, opts, tolerances, ref))
                     meta.append((sim, d))
+                    yield tasks[-1]
+
+    try:
         if jobs <= 1:
             results = []
-            for task in tasks:
+            for task in ablation_tasks():
                 results.append(runner.run(task))
                 if progress:
                     d = meta[task.index][1]
                     progress(f"{task.scenario.name} / {task.simulator} / "
                              f"{'nothing restored' if d is None else d.name}")
         else:
-            results = run_pairs(tasks, jobs=jobs, progress=progress)
+            results = run_pairs(ablation_tasks(), jobs=jobs, progress=progress)
     finally:
         runner.close()
     rows = [Row(sim, d, _named(results[i] if why is None else copy.deepcopy(results[i]), d, inert=why))
