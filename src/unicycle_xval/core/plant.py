@@ -22,7 +22,8 @@ engine step into a whole number of steps per control interval. Whoever writes a 
 6. Optional, for the ablation of hidden defaults: ``HIDDEN_DEFAULTS``, each engine setting the suite changes from
    the engine's out-of-the-box value (:class:`HiddenDefault`). The option ``restore`` (names, or ``"all"``: the
    ``defaults`` profile, the engine as its documentation's first example sets it up) is checked by the base class
-   into ``self.restored``, which ``_build`` reads.
+   into ``self.restored``, which ``_build`` reads. ``inert_defaults(clamped=...)``: those the plant never reads
+   there (a contact setting without a contact), which the ablation does not run again.
 7. Optional, for the term-by-term diagnosis: ``terms(state, actuation=...)`` returns the engine's own :class:`DynamicsTerms`
    (M, C, G, D and the input map B of ``M q_ddot + C + G + D = B tau``) for the free-rolling wheel, projected onto
    ``(theta, phi)``; an engine with no mass-matrix API returns ``None`` and may implement
@@ -32,6 +33,9 @@ engine step into a whole number of steps per control interval. Whoever writes a 
    the classmethod ``model_card(path, params)``, what the file holds read back from the engine next to
    ``params`` (a :class:`~unicycle_xval.core.modelcard.ModelCard`, ``ValueError("FILE: reason")`` for a file the
    engine cannot map). The base class raises :class:`NotImplementedError`.
+9. Optional, for the derived bars: ``estimate_options()``, the plant's error-estimate twin (the same plant at
+   ``r`` times its resolution, ``r`` from ``ESTIMATE_RATIOS``: 2 unless its error is first order and smooth in the
+   step at coarser ones, see :meth:`Plant.estimate_ratio`).
 
 The loop calls ``reset`` once, then ``observe`` / (controller) / ``advance`` per sample: sense, compute, act, step.
 """
