@@ -174,6 +174,10 @@ def torques(n: int, tau: float | Sequence[float]) -> Sequence[float]:
 #: the next term of a first-order engine's error is ~10 % of the leading one, which the bars' factor 3 covers.
 #: Table 1 (61.8 1/s): Drake's 4 x 0.25 ms is 0.06, PyBullet's and Pymunk's 5 x 0.1 ms 0.03.
 ESTIMATE_OMEGA_H = 0.1
+#: The ``ESTIMATE_RATIOS`` of an engine whose error is first order and smooth in its step (Drake, PyBullet's sphere
+#: wheel, Pymunk): its twin at 4-5 x the step estimates what the one at 2 x does, within 0.6 % on every scenario of
+#: Table 1 without a slip or stick event (docs/judging.md), at half the cost.
+SMOOTH_FIRST_ORDER = (5, 4, 2)
 
 
 class Plant(ABC):

@@ -74,7 +74,8 @@ except ModuleNotFoundError as exc:  # the registry turns this into SimulatorUnav
 
 from ..core.dynamics import Actuation
 from ..core.plant import (
-    DynamicsTerms, Observation, Option, Plant, boolean, optional, positive, steps_per_interval, torques)
+    SMOOTH_FIRST_ORDER, DynamicsTerms, Observation, Option, Plant, boolean, optional, positive, steps_per_interval,
+    torques)
 from . import planar
 from .drake_config import (
     DEFAULT_CONTACT_STIFFNESS, DEFAULT_RELAXATION_TIME, DEFAULT_TIMESTEP, HIDDEN_DEFAULTS, PLANT_CONFIG, Y_AXIS,
@@ -109,9 +110,7 @@ class DrakePlant(Plant):
     """
 
     engine = "Drake"
-    #: first order and smooth in the step: the twin at 4-5 x the step estimates what the one at 2 x does (within
-    #: 0.6 % on every smooth scenario of Table 1, docs/judging.md) at half its cost
-    ESTIMATE_RATIOS = (5, 4, 2)
+    ESTIMATE_RATIOS = SMOOTH_FIRST_ORDER
     OPTIONS = {
         "contact": Option(False, boolean, "roll on a half-space by point contact instead of the coupler"),
         "timestep": Option(DEFAULT_TIMESTEP, positive, "SAP step [s]; must divide the control interval"),
@@ -127,8 +126,8 @@ class DrakePlant(Plant):
     HIDDEN_DEFAULTS = HIDDEN_DEFAULTS
 
     def estimate_options(self) -> tuple[dict[str, Any], float] | None:
-        """The base class's (twice the step, or half); with ``timestep`` restored, the twin restores it too, so
-        its step is scaled through ``restored_timestep_scale``."""
+        """The base class's (``r`` times the step, or half); with ``timestep`` restored, the twin restores it too,
+        so its step is scaled through ``restored_timestep_scale``."""
         options, ratio = super().estimate_options()
         if "timestep" in self.restored:
             options["timestep"] = self.options["timestep"]

@@ -55,7 +55,8 @@ from ..core.dynamics import Actuation
 from ..core.modelcard import ModelCard
 from ..core.params import Params
 from ..core.plant import (
-    DynamicsTerms, HiddenDefault, Observation, Option, Plant, boolean, one_of, optional, path, positive, torques, whole)
+    SMOOTH_FIRST_ORDER, DynamicsTerms, HiddenDefault, Observation, Option, Plant, boolean, one_of, optional, path,
+    positive, torques, whole)
 from . import bullet, planar
 from .bullet import BULLET_LATERAL_FRICTION, _load_quietly, pybullet
 from .hub import Hub, StickSlip
@@ -74,9 +75,7 @@ class PybulletPlant(Plant):
 
     engine = "PyBullet"
     diagnostic_names = ("slip_m", "penetration_m", "normal_force_N")
-    #: first order and smooth in the step: the twin at 4-5 x the step estimates what the one at 2 x does (within
-    #: 0.6 % on every smooth scenario of Table 1, docs/judging.md) at half its cost
-    ESTIMATE_RATIOS = (5, 4, 2)
+    ESTIMATE_RATIOS = SMOOTH_FIRST_ORDER
     OPTIONS = {
         "wheel_shape": Option("sphere", one_of(*WHEEL_SHAPES), "the wheel's collision geometry"),
         "timestep": Option(1e-4, positive, "engine step [s]; must divide the control interval"),
@@ -406,8 +405,8 @@ class PybulletPlant(Plant):
             pb.stepSimulation(physicsClientId=cid)
 
     def estimate_options(self) -> tuple[dict[str, Any], float] | None:
-        """The base class's (twice or half the step); with the timestep default restored (one step per control
-        interval) half that step, through ``restored_timestep``."""
+        """The base class's (``r`` times the step, :meth:`estimate_ratio`); with the timestep default restored (one
+        step per control interval) half that step, through ``restored_timestep``."""
         if "timestep" not in self.restored:
             return super().estimate_options()
         return {**self.options, "restored_timestep": self.timestep * 0.5}, 0.5

@@ -46,7 +46,8 @@ import numpy as np
 import pymunk
 
 from ..core.dynamics import Actuation, AnalyticModel
-from ..core.plant import DynamicsTerms, HiddenDefault, Observation, Option, Plant, optional, positive, torques, whole
+from ..core.plant import (
+    SMOOTH_FIRST_ORDER, DynamicsTerms, HiddenDefault, Observation, Option, Plant, optional, positive, torques, whole)
 from .hub import Hub, StickSlip
 
 # A body's cffi handle refers back to the body (a reference cycle): the bodies, shapes and joints of closed plants
@@ -109,9 +110,7 @@ class PymunkPlant(Plant):
 
     engine = "Pymunk"
     diagnostic_names = ("slip_m", "penetration_m", "hinge_gap_m")
-    #: first order and smooth in the step: the twin at 4-5 x the step estimates what the one at 2 x does (within
-    #: 0.6 % on every smooth scenario of Table 1, docs/judging.md) at half its cost
-    ESTIMATE_RATIOS = (5, 4, 2)
+    ESTIMATE_RATIOS = SMOOTH_FIRST_ORDER
     OPTIONS = {
         "timestep": Option(1e-4, positive, "Pymunk step [s]; must divide the control interval"),
         "iterations": Option(50, whole(1), "impulse-solver passes per step"),
@@ -260,8 +259,8 @@ class PymunkPlant(Plant):
         return dict.fromkeys(("collision-slop", "shape-friction"), "no wheel-ground contact on the clamped rig")
 
     def estimate_options(self) -> tuple[dict[str, Any], float] | None:
-        """The base class's (twice or half the step); with the timestep default restored (one step per control
-        interval) half that step, through ``restored_timestep``."""
+        """The base class's (``r`` times the step, :meth:`estimate_ratio`); with the timestep default restored (one
+        step per control interval) half that step, through ``restored_timestep``."""
         if "timestep" not in self.restored:
             return super().estimate_options()
         return {**self.options, "restored_timestep": self.timestep * 0.5}, 0.5

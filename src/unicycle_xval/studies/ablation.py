@@ -11,8 +11,8 @@ the same metrics, bars and diagnosis as a compared pair, and the rows are sorted
 
 from __future__ import annotations
 
-import math
 import copy
+import math
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Callable, Iterator, Mapping, Sequence
