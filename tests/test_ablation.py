@@ -162,8 +162,7 @@ def test_a_default_declared_not_read_leaves_the_run_and_its_twin_the_same_bit_fo
                 run_twin = simulate(twin, sc, params)
             for a, b in ((run, base), (run_twin, base_twin)):
                 assert a.state.tobytes() == b.state.tobytes() and a.x.tobytes() == b.x.tobytes(), (name, sc.name)
-    if simulator in ("mujoco", "drake", "pybullet", "pymunk"):
-        assert declared, "the engine's contact settings are not read on the clamped rig"
+    assert declared, "every engine's contact settings are not read on the clamped rig"
 
 
 def test_the_ablation_reports_a_default_not_read_as_the_suites_own_run():
