@@ -241,3 +241,27 @@ def test_the_estimate_twin_is_coarser_only_where_its_step_still_resolves_the_pla
         {"drake": 2.0, "pybullet": 2.0, "pymunk": 2.0}
     options, ratio = make_plant("drake", DEFAULT).estimate_options()
     assert ratio == 4.0 and options["timestep"] == pytest.approx(4 * 2.5e-4)
+
+
+class DivergesClamped(Diverges):
+    """The lagrange model, but its state turns to NaN after 0.1 s on the clamped rig."""
+
+    def _observe(self):
+        return super()._observe() if self.clamped else AnalyticPlant._observe(self)
+
+
+def test_a_reference_that_fails_midway_stops_the_run_and_its_workers(monkeypatch):
+    """With workers, each scenario's reference is computed while they run the pairs before it: one that fails
+    there still ends the run with SimulationFailed (the command: one line, exit 1), and leaves no worker behind."""
+    import dataclasses
+    import multiprocessing
+
+    from unicycle_xval.core.loop import SimulationFailed
+
+    tol = _register(monkeypatch, "diverges-clamped", DivergesClamped)
+    short = [dataclasses.replace(SCENARIOS[n], duration_s=0.3) for n in ("fig8-closed-loop", "fig14-clamped-30deg")]
+    for jobs in (1, 2):
+        with pytest.raises(SimulationFailed, match="diverges-clamped on fig14-clamped-30deg: non-finite state"):
+            compare(short, ["paper", "lagrange"], reference="diverges-clamped", params=DEFAULT, tolerances=tol,
+                    jobs=jobs)
+        assert multiprocessing.active_children() == []
