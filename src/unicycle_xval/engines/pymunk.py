@@ -183,6 +183,7 @@ class PymunkPlant(Plant):
         hinge = self.constraints["wheel_hinge"]
         self._hinge_anchors = (tuple(hinge.anchor_a), tuple(hinge.anchor_b))
         self._stick = self._stick_slip(-phi_dot if self.clamped else theta_dot - phi_dot)
+        self._frame, self._wheel = self.bodies["frame"], self.bodies["wheel"]  # this space's, for the hot path
 
     def _stick_slip(self, w: float) -> StickSlip:
         """The hub friction motor's limit from step to step, for a space set at hub rate ``w`` [rad/s]."""
@@ -359,22 +360,21 @@ class PymunkPlant(Plant):
         Diagnostics [m]: ``slip_m`` = x - rw theta, ``penetration_m`` how far the wheel is sunk into the ground,
         ``hinge_gap_m`` how far the hinge's two anchor points have drifted apart.
         """
-        p = self.params.plant
-        frame, wheel = self.bodies["frame"], self.bodies["wheel"]
+        rw = self.params.plant.rw
+        frame, wheel = self._frame, self._wheel
         (ax, ay), (bx, by) = self._hinge_anchors
         fx, fy = frame.position
         wx, wy = wheel.position
         fa, wa = frame.angle, wheel.angle
-        theta = from_pymunk(wa)
-        state = np.array([theta, from_pymunk(fa), from_pymunk(wheel.angular_velocity),
-                          from_pymunk(frame.angular_velocity)])
+        theta = -wa  # from_pymunk, written out: once per sample
+        state = np.array([theta, -fa, -wheel.angular_velocity, -frame.angular_velocity])
         # The hinge's anchors in world coordinates (what local_to_world gives, written out: once per sample).
         c, s, cw, sw = math.cos(fa), math.sin(fa), math.cos(wa), math.sin(wa)
         gap = math.hypot(fx + ax * c - ay * s - (wx + bx * cw - by * sw),
                          fy + ax * s + ay * c - (wy + bx * sw + by * cw))
         diagnostics = {
-            "slip_m": wx - p.rw * theta,
-            "penetration_m": 0.0 if self.clamped else p.rw - wy,
+            "slip_m": wx - rw * theta,
+            "penetration_m": 0.0 if self.clamped else rw - wy,
             "hinge_gap_m": gap,
         }
         x = wx
