@@ -72,3 +72,20 @@ def test_a_five_percent_error_is_flagged_and_named_on_another_unicycle(unicycle,
                        simulator_params={simulator: wrong}).results
         assert r.verdict == "flagged" and "model" in r.causes, (key, r.metrics["max_abs_phi_err_deg"], r.bars)
         assert TERMS[key] & {t.term for t in r.terms}, (key, [t.term for t in r.terms])
+
+
+def test_mujocos_hub_friction_constraint_is_the_known_finding_on_the_other_unicycles():
+    """fig14-coulomb-cogging at full length: MuJoCo's frictionloss constraint lets the hub creep where the exact
+    stick-slip holds it, beyond the ideal-rolling model's 1e-3 deg ceiling on the heavy unicycle (5.9e-3 deg)
+    though under its bar on Table 1 (9e-5 deg): flagged as the known finding there, agreeing here, both as
+    expected; its neighbour, the hub-free closed loop, is not covered by it."""
+    from unicycle_xval.core.params import DEFAULT
+
+    sc = SCENARIOS["fig14-coulomb-cogging"]
+    (heavy,) = compare([sc], ["mujoco"], params=_params("heavy")).results
+    assert heavy.verdict == "flagged" and heavy.as_expected and "Known discrepancy" in heavy.diagnosis
+    assert "frictionloss" in heavy.expected_reason
+    (table1,) = compare([sc], ["mujoco"], params=DEFAULT).results
+    assert table1.verdict == "agree" and table1.as_expected
+    (clamped,) = compare([SCENARIOS["fig14-clamped-30deg"]], ["mujoco"], params=_params("heavy")).results
+    assert clamped.verdict == "agree" and clamped.expected == "agree"
