@@ -16,6 +16,8 @@
 7. The cost of one interval's Jacobian along the trajectory, each engine's own route against the plant contract's
    central differences of the same model, side by side at the same states (MuJoCo's mjd_transitionFD, Drake's
    AutoDiffXd; Pinocchio's continuous derivatives against the analytic model's). ``--only jacobians``.
+8. ``unicycle-xval ablation`` on ``--workers`` (target <= 120 s on 2 cores), against its own floor: the engine
+   runs and error-estimate twins of the pairs it runs, divided over the workers. ``--only ablation``.
 
 Figures 1 and 2 are medians of ``--repeats`` runs, A and B interleaved so that machine noise hits both alike;
 figure 3 is the median of ``--repeats // 2`` whole runs; figure 4 times one parallel and one serial sweep.
@@ -158,6 +160,32 @@ def default_run_split(jobs: int) -> dict[str, Any]:
             "wall": timing["wall"], "workers": timing["workers"], "sections": timing["sections"]}
 
 
+def ablation_time(jobs: int) -> dict[str, Any]:
+    """The ablation as ``unicycle-xval ablation`` runs it (every available simulator with hidden defaults, the
+    ideal-plant scenarios, Table 1), timed whole, with the work it did (:attr:`Ablation.work`)."""
+    from unicycle_xval.core.simulators import available
+    from unicycle_xval.studies import ablation
+
+    names = [n for n in SIMULATORS if available(n) is None and ablation.hidden_defaults(n)]
+    t0 = time.perf_counter()
+    result = ablation.run(names, DEFAULT, jobs=jobs)
+    total = time.perf_counter() - t0
+    work = result.work
+    floor = (work["run_s"] + work["estimate_s"]) / max(1, jobs)
+    return {"jobs": jobs, "whole_run_s": total, "rows": len(result.rows), "floor_with_estimates_s": floor,
+            "ratio_with_estimates": total / floor, "work": work}
+
+
+def _print_ablation(r: dict[str, Any]) -> None:
+    w = r["work"]
+    print(f"\nablation on {r['jobs']} workers: {r['whole_run_s']:.1f} s (target <= 120 s on 2 cores), "
+          f"{r['ratio_with_estimates']:.2f}x its runs with their error-estimate twins over the workers "
+          f"({r['floor_with_estimates_s']:.1f} s); {r['rows']} rows, {w['rows_not_run_again']:.0f} not run again "
+          f"(a default that changes nothing there), {w['pairs_run']:.0f} pairs run")
+    for k in ("run_s", "estimate_s", "judge_s", "diagnosis_s"):
+        print(f"  pairs  {k:24s} {w.get(k, 0.0):7.2f} s  (summed over the workers)")
+
+
 def sweep_scaling(points: int, workers: int) -> dict[str, float]:
     config = SweepConfig(("mujoco",), duration_s=1.0, params=DEFAULT)
     pts = grid(list(np.linspace(-30, 30, points // 4)), Kp=[400.0, 800.0, 1200.0, 1600.0])
@@ -176,10 +204,17 @@ def main() -> int:
     p.add_argument("--sweep-points", type=int, default=80)
     p.add_argument("--workers", type=int, default=os.cpu_count() or 1)
     p.add_argument("--out", default="reports/bench.json")
-    p.add_argument("--only", choices=("split", "jacobians", "harness"),
+    p.add_argument("--only", choices=("split", "jacobians", "harness", "ablation"),
                    help="split: only the default run's time accounted for; jacobians: only the Jacobians' cost; "
-                   "harness: only the harness overhead")
+                   "harness: only the harness overhead; ablation: only the ablation's time")
     args = p.parse_args()
+    if args.only == "ablation":
+        r = ablation_time(args.workers)
+        _print_ablation(r)
+        out = Path(args.out)
+        out.parent.mkdir(parents=True, exist_ok=True)
+        out.write_text(json.dumps({"ablation": r, "versions": package_versions()}, indent=2) + "\n")
+        return 0
     if args.only == "harness":
         r = harness_overhead(args.repeats)
         for name, h in r.items():
@@ -223,6 +258,8 @@ def main() -> int:
     results["default_run_split"] = default_run_split(args.workers)
     print("one interval's Jacobian: each engine's own route against the plant contract", file=sys.stderr)
     results["jacobians"] = jacobian_costs()
+    print(f"the ablation on {args.workers} workers", file=sys.stderr)
+    results["ablation"] = ablation_time(args.workers)
 
     print(f"\n{'figure':52s} {'ratio':>8s} {'target':>8s}")
     for name, r in results["harness_overhead"].items():
@@ -243,6 +280,7 @@ def main() -> int:
           f"{'>= 80%':>8s}   ({r['serial_runs_per_s']:.1f} vs {r['parallel_runs_per_s']:.1f} runs/s)")
     _print_split(results["default_run_split"])
     _print_jacobians(results["jacobians"])
+    _print_ablation(results["ablation"])
     out = Path(args.out)
     out.parent.mkdir(parents=True, exist_ok=True)
     out.write_text(json.dumps(results, indent=2) + "\n")

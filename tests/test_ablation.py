@@ -136,8 +136,9 @@ INERT_CASES = [(dataclasses.replace(SCENARIOS[n], duration_s=0.2), p)
 @pytest.mark.parametrize("simulator", ENGINES)
 def test_a_default_declared_not_read_leaves_the_run_and_its_twin_the_same_bit_for_bit(simulator):
     """What the ablation does not run again (``Plant.inert_defaults``: the contact's settings without a contact,
-    the equalities' with none active, the hub friction constraint's without dry friction) must be what restoring
-    it does to the run: nothing, in the run and in its error-estimate twin."""
+    the equalities' with none active, the hub friction constraint's without dry friction; Drake's sampled output
+    ports, and its contact model with no hydroelastic geometry) must be what restoring it does to the run: nothing,
+    in the run (its diagnostics too) and in its error-estimate twin."""
     from unicycle_xval.core.loop import simulate
     from unicycle_xval.core.simulators import make_plant
 
@@ -162,6 +163,8 @@ def test_a_default_declared_not_read_leaves_the_run_and_its_twin_the_same_bit_fo
                 run_twin = simulate(twin, sc, params)
             for a, b in ((run, base), (run_twin, base_twin)):
                 assert a.state.tobytes() == b.state.tobytes() and a.x.tobytes() == b.x.tobytes(), (name, sc.name)
+                assert {k: v.tobytes() for k, v in a.diagnostics.items()} == \
+                    {k: v.tobytes() for k, v in b.diagnostics.items()}, (name, sc.name)
     assert declared, "every engine's contact settings are not read on the clamped rig"
 
 
@@ -175,6 +178,9 @@ def test_the_ablation_reports_a_default_not_read_as_the_suites_own_run():
     base = result.baseline[("pymunk", sc.name)]
     for name in ("collision-slop", "shape-friction"):
         assert rows[name].metrics["max_abs_phi_err_deg"] == base and rows[name].verdict == "agree"
-        assert "the suite's own run bit for bit, as it is not read here (no wheel-ground contact" in \
+        assert "the suite's own run bit for bit, as it changes nothing here (no wheel-ground contact" in \
             rows[name].diagnosis and "defaults" not in rows[name].causes
-    assert "not read" not in rows["iterations"].diagnosis  # read on the rig: run
+    assert "changes nothing" not in rows["iterations"].diagnosis  # read on the rig: run
+    # the work the benchmark reports: the baseline and the three defaults read, run; the two others not
+    assert result.work["pairs_run"] == 1 + 3 and result.work["rows_not_run_again"] == 2
+    assert result.work["run_s"] > 0 and result.work["estimate_s"] > 0

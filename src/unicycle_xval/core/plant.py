@@ -22,8 +22,8 @@ engine step into a whole number of steps per control interval. Whoever writes a 
 6. Optional, for the ablation of hidden defaults: ``HIDDEN_DEFAULTS``, each engine setting the suite changes from
    the engine's out-of-the-box value (:class:`HiddenDefault`). The option ``restore`` (names, or ``"all"``: the
    ``defaults`` profile, the engine as its documentation's first example sets it up) is checked by the base class
-   into ``self.restored``, which ``_build`` reads. ``inert_defaults(clamped=...)``: those the plant never reads
-   there (a contact setting without a contact), which the ablation does not run again.
+   into ``self.restored``, which ``_build`` reads. ``inert_defaults(clamped=...)``: those that cannot change its
+   run there (a contact setting without a contact), which the ablation does not run again.
 7. Optional, for the term-by-term diagnosis: ``terms(state, actuation=...)`` returns the engine's own :class:`DynamicsTerms`
    (M, C, G, D and the input map B of ``M q_ddot + C + G + D = B tau``) for the free-rolling wheel, projected onto
    ``(theta, phi)``; an engine with no mass-matrix API returns ``None`` and may implement
@@ -310,8 +310,9 @@ class Plant(ABC):
         return 2.0 if self.substeps % 2 == 0 else 0.5
 
     def inert_defaults(self, *, clamped: bool) -> dict[str, str]:
-        """The hidden defaults this plant never reads in a run on the clamped rig (or rolling free), each with
-        why: restored, such a default leaves the run and its error-estimate twin the same bit for bit
+        """The hidden defaults that cannot change this plant's run on the clamped rig (or rolling free), each
+        with why (never read there, or read to the same effect): restored, such a default leaves the run and its
+        error-estimate twin the same bit for bit
         (``tests/test_ablation.py`` runs every one), so the ablation reports the suite's own result for it instead
         of running the same thing again. Default: none."""
         return {}

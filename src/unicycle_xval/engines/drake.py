@@ -136,13 +136,23 @@ class DrakePlant(Plant):
 
     def inert_defaults(self, *, clamped: bool) -> dict[str, str]:
         """Without a tyre contact (the coupler, or the clamped rig) the contact settings (SAP's near-rigid
-        threshold is its regularisation of stiff contacts)."""
+        threshold is its regularisation of stiff contacts). Everywhere, the sampled output ports: the adapter
+        takes the unrestricted update in a scratch state and copies it back, reading the contact force sampled
+        with it, so the run is the same step for step. With a tyre contact, the contact model too, while no
+        geometry has a hydroelastic compliance (SceneGraph's default, 'undefined'): hydroelastic-with-fallback
+        then falls back to the same point contact on the one pair there is."""
+        inert = {"sampled-output-ports": "the same steps: the unrestricted update is taken in a scratch state and "
+                                         "copied back, its contact force read with it"}
         if self.contact and not clamped:
-            return {}
+            if SceneGraphConfig().default_proximity_properties.compliance_type == "undefined":
+                inert["contact-model"] = ("no geometry is hydroelastic (SceneGraph's default compliance "
+                                          "'undefined'): the fallback is the same point contact")
+            return inert
         why = "no tyre contact here (" + ("the clamped rig holds the tyre off the ground" if self.contact
                                           else "it rolls by a coupler constraint") + ")"
-        return dict.fromkeys(("discrete-contact-approximation", "contact-model", "sap-near-rigid-threshold",
-                              "point-contact-stiffness", "default-friction"), why)
+        return {**inert, **dict.fromkeys(("discrete-contact-approximation", "contact-model",
+                                          "sap-near-rigid-threshold", "point-contact-stiffness",
+                                          "default-friction"), why)}
 
     # --- build ----------------------------------------------------------------------------------------------
     def _build(self) -> None:

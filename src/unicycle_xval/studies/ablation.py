@@ -65,6 +65,9 @@ class Ablation:
 
     rows: list[Row]
     baseline: dict[tuple[str, str], float] = field(default_factory=dict)  # (simulator, scenario) -> the suite's
+    #: the work done (``scripts/bench.py``): pairs run (the baselines included), rows not run again, and the pairs'
+    #: run, estimate, judge and diagnosis seconds summed over the workers
+    work: dict[str, float] = field(default_factory=dict)
     key = "ablation"
 
     def to_json(self) -> list[dict[str, Any]]:  # type: ignore[override]
@@ -167,7 +170,7 @@ def run(simulators: Sequence[str], params: Params, *, scenarios: Sequence[Scenar
                     if d.name in unread:  # the same run bit for bit: the baseline's result, said so
                         plan.append((sim, d, baseline, unread[d.name]))
                         if progress:
-                            progress(f"{sc.name} / {sim} / {d.name} (not read here)")
+                            progress(f"{sc.name} / {sim} / {d.name} (changes nothing here)")
                         continue
                     opts = {**base, sim: {**base.get(sim, {}), "restore": (d.name,)}}
                     plan.append((sim, d, len(tasks), None))
@@ -192,15 +195,19 @@ def run(simulators: Sequence[str], params: Params, *, scenarios: Sequence[Scenar
             for sim, d, i, why in plan]
     rows.sort(key=lambda r: (r.simulator, -_effect(r)))
     baseline = {(sim, r.scenario): _effect(r) for (sim, d), r in zip(meta, results) if d is None}
-    return Ablation(rows, baseline)
+    work: dict[str, float] = {"pairs_run": len(results), "rows_not_run_again": sum(why is not None for *_, why in plan)}
+    for r in results:
+        for k, v in r.timing.items():
+            work[k] = work.get(k, 0.0) + v
+    return Ablation(rows, baseline, work)
 
 
 def _named(result: PairResult, d: HiddenDefault, inert: str | None = None) -> PairResult:
     """The pair's diagnosis, led by the default that was restored (the one thing changed from the suite's setup);
-    ``inert``: why the plant never reads it here (the run is the suite's own, not run again)."""
+    ``inert``: why it cannot change the run here (the run is the suite's own, not run again)."""
     lead = f"With {d.name} restored ({d.engine_value}; the suite: {d.suite_value})"
     if inert is not None:
-        result.diagnosis = f"{lead}: the suite's own run bit for bit, as it is not read here ({inert})" + (
+        result.diagnosis = f"{lead}: the suite's own run bit for bit, as it changes nothing here ({inert})" + (
             "." if result.verdict == "agree" else f": {result.diagnosis}")
     elif result.verdict == "agree":
         result.diagnosis = f"{lead}: still within the bar."
