@@ -409,3 +409,24 @@ def test_a_run_of_selected_scenarios_says_why_the_rider_claim_is_not_checked(tmp
     assert rider["verdict"] == "not checkable" and "fig8-closed-loop at full length" in rider["explanation"]
     assert claims["fig8-starts-saturated"]["verdict"] == "holds"
     capsys.readouterr()
+
+
+def test_a_shortened_run_leaves_the_claims_own_runs_out_and_says_so(monkeypatch):
+    """The delay, IMU and cogging claims each make runs of Fig. 14's clamped loop of their own (30 in all, 5 s
+    each): only when the run includes fig14-clamped-30deg at full length, as the rider claim's; at full length they
+    are made (and checked elsewhere)."""
+    from unicycle_xval.studies.claims import open_questions
+
+    short = compare([dataclasses.replace(SCENARIOS["fig14-clamped-30deg"], duration_s=0.2)], ["paper"],
+                    params=DEFAULT)
+    own = ("delay-adds-overshoot", "imu-300hz-delay-source", "cogging-causes-overshoot")
+
+    def refused(*args, **kwargs):
+        raise AssertionError("a claim made its own run in a shortened comparison")
+    monkeypatch.setattr(open_questions, "run_model", refused)
+    monkeypatch.setattr(open_questions, "_clamped_overshoot", open_questions._clamped_overshoot.__wrapped__)  # uncached
+    for c in paper_claims(short, only=own):
+        assert c["verdict"] == "not checkable" and "at full length (5 s; here 0.2 s)" in c["explanation"], c["id"]
+    full = dataclasses.replace(short, scenarios={"fig14-clamped-30deg": SCENARIOS["fig14-clamped-30deg"]})
+    with pytest.raises(AssertionError, match="its own run"):
+        paper_claims(full, only=own[:1])

@@ -177,8 +177,9 @@ def test_kinetic_friction_is_in_d(name):
 def test_free_rolling_with_the_hub_agrees_with_the_reference(name):
     """Motor actuation, the hub sticking and slipping under the controller with cogging: each engine's error
     against the reference grows by at most 1 % of what the hub changes in the run (its own error without the hub
-    is the engine's, measured alongside)."""
-    scenario = get_scenario("fig8-closed-loop-motor")
+    is the engine's, measured alongside). Its first 2 s: the recovery and the hub sticking about upright; every
+    engine's error and the hub's effect peak within 1.5 s (the full 5 s gives the same maxima)."""
+    scenario = dataclasses.replace(get_scenario("fig8-closed-loop-motor"), duration_s=2.0)
     hub = DEFAULT.replace(plant={"hub_coulomb_Nm": 1.0, "hub_static_Nm": 1.5, "cogging_Nm": 0.3})
     with make_plant("lagrange", hub) as ref_on, make_plant("lagrange", DEFAULT) as ref_off:
         on, off = simulate(ref_on, scenario, hub), simulate(ref_off, scenario, DEFAULT)

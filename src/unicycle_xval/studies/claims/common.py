@@ -162,6 +162,20 @@ def _missing(comparison: Comparison, *scenarios: str) -> str | None:
     return why
 
 
+def _own_runs_refused(comparison: Comparison, scenario: str, runs: str) -> str | None:
+    """Why a claim that makes its own runs of ``scenario`` (``runs``: what they are) is not checked in this
+    comparison, else None: the scenario is not in it, or not at its full length (a shortened run is a quick check,
+    and leaves the claims' own full-length runs out, as the rider claim's)."""
+    why = _missing(comparison, scenario)
+    if why:
+        return why
+    full, ran = SCENARIOS[scenario].duration_s, comparison.scenarios[scenario].duration_s
+    if ran < full:
+        return (f"its own runs ({runs}) are made only when the run includes `{scenario}` at full length "
+                f"({full:g} s; here {ran:g} s)")
+    return None
+
+
 def _short(comparison: Comparison, *scenarios: str) -> str | None:
     """Why a claim about how a response goes on cannot be judged on a run shorter than the paper's 5 s, else
     None."""

@@ -16,7 +16,7 @@ from ...judge.results import Comparison
 from ...core.scenarios import SCENARIOS
 from ...judge.metrics import scenario_figures
 from .common import (
-    _DEG, _claim, _figures, _fmt, _list, _missing, _not_checkable, _runs, _spectral_radius, combine,
+    _DEG, _claim, _figures, _fmt, _list, _not_checkable, _own_runs_refused, _runs, _spectral_radius, combine,
     lower_gain_margin, reading, rider_masses, run_model)
 
 
@@ -245,7 +245,8 @@ _IMU_CLAIM = ("imu-300hz-delay-source", "The most likely source of this time del
 
 def _delay_overshoot(comparison: Comparison) -> dict[str, Any]:
     cid, claim, where, quantity = _DELAY_CLAIM
-    why = _missing(comparison, "fig14-clamped-30deg")
+    why = _own_runs_refused(comparison, "fig14-clamped-30deg",
+                            f"Fig. 14's clamped loop at up to {len(DELAY_SWEEP_S)} delays, 5 s each")
     if why:
         return _not_checkable(cid, claim, where, quantity, why)
     delays, over, ideal = _delay_sweep(comparison)
@@ -288,7 +289,7 @@ def _delay_overshoot(comparison: Comparison) -> dict[str, Any]:
 
 def _imu_source(comparison: Comparison) -> dict[str, Any]:
     cid, claim, where, quantity = _IMU_CLAIM
-    why = _missing(comparison, "fig14-clamped-30deg")
+    why = _own_runs_refused(comparison, "fig14-clamped-30deg", "Fig. 14's clamped loop with and without the IMU")
     if why:
         return _not_checkable(cid, claim, where, quantity, why)
     from ..study import IMU_RATE_HZ, variant
@@ -349,7 +350,8 @@ _COGGING_CLAIM = ("cogging-causes-overshoot",
 
 def _cogging_overshoot(comparison: Comparison) -> dict[str, Any]:
     cid, claim, where, quantity = _COGGING_CLAIM
-    why = _missing(comparison, "fig14-clamped-30deg")
+    why = _own_runs_refused(comparison, "fig14-clamped-30deg",
+                            f"Fig. 14's clamped loop at {len(COGGING_SWEEP)} cogging amplitudes")
     if why:
         return _not_checkable(cid, claim, where, quantity, why)
     ref, params = comparison.reference, comparison.params
