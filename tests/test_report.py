@@ -113,8 +113,12 @@ def test_the_error_plots_draw_each_pairs_bar(comparison, tmp_path, monkeypatch):
         return original(self, y, *args, **kwargs)
 
     monkeypatch.setattr(Axes, "axhline", spy)
+    formatters = []  # the log axes' labels (test_the_log_axes_label_powers_of_ten_in_superscripts)
+    monkeypatch.setattr(plots.atomic, "save_figure", lambda fig, path, **kw: formatters.extend(
+        type(ax.yaxis.get_major_formatter()) for ax in fig.axes if ax.get_yscale() == "log"))
     results = [r for r in comparison.results if r.scenario == "small-angle-5deg"]
     plots._plots(comparison, "small-angle-5deg", results, tmp_path)
+    assert formatters == [plots.PowerFormatter] * 2
     paper = next(r for r in results if r.simulator == "paper")
     assert paper.bars["max_abs_phi_err_deg"].bound in drawn  # deg
     assert paper.bars["max_abs_x_err_m"].bound * 1e3 in drawn  # mm, as the axis and the tables
@@ -194,3 +198,22 @@ def test_no_plots_leaves_the_figures_out_and_every_number_as_it_was(tmp_path, ca
     for summary in (with_, without):
         del summary["provenance"], summary["paper_figures"]
     assert with_ == without
+
+
+@pytest.mark.parametrize("low, high, expected", [(1e-12, 1.0, {"10⁻¹²", "10⁻⁶", "10⁰"}),
+                                                 (2e-5, 6e-5, {"2×10⁻⁵", "4×10⁻⁵", "6×10⁻⁵"})])
+def test_the_log_axes_label_powers_of_ten_in_superscripts(low, high, expected):
+    """The error plots' log axes: 10^n at the decades (and m x 10^n on an axis shorter than a decade), written in
+    Unicode superscripts, so that no label goes through mathtext (plots.PowerFormatter)."""
+    import matplotlib.pyplot as plt
+
+    fig, ax = plt.subplots()
+    try:
+        ax.semilogy([0.0, 1.0], [low, high])
+        ax.yaxis.set_major_formatter(plots.PowerFormatter())
+        ax.yaxis.set_minor_formatter(plots.PowerFormatter(labelOnlyBase=False))
+        fig.canvas.draw()
+        labels = {t.get_text() for t in ax.get_yticklabels(minor=False) + ax.get_yticklabels(minor=True)} - {""}
+    finally:
+        plt.close(fig)
+    assert expected <= labels and not any("$" in s for s in labels), labels

@@ -4,12 +4,14 @@
 from __future__ import annotations
 
 import math
+import re
 from pathlib import Path
 from typing import Any, Sequence
 
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 from matplotlib.lines import Line2D  # noqa: E402
+from matplotlib.ticker import LogFormatterSciNotation  # noqa: E402
 
 from ..core import atomic  # noqa: E402
 from ..judge.results import Comparison, PairResult  # noqa: E402
@@ -19,6 +21,22 @@ PLOT_POINTS = 1000
 _DEG = 180.0 / math.pi
 _REFERENCE_COLOUR = "black"
 _DIFF_COLOUR = "#ffe9a8"
+
+
+class PowerFormatter(LogFormatterSciNotation):
+    """Matplotlib's log-axis labels (10^n at the decades; m x 10^n on a short axis) written with Unicode
+    superscripts instead of mathtext, which parses every distinct label: a quarter of a report figure's time."""
+
+    _LABEL = re.compile(r"^\$\\mathdefault\{(?:(-?[0-9.]+)\\times)?10\^\{(-?\d+)\}\}\$$")
+    _SUPERSCRIPT = str.maketrans("-0123456789", "\u207b\u2070\u00b9\u00b2\u00b3\u2074\u2075\u2076\u2077\u2078\u2079")
+
+    def __call__(self, x: float, pos: int | None = None) -> str:
+        label = super().__call__(x, pos)
+        m = self._LABEL.match(label)
+        if m is None:
+            return label
+        mantissa, exponent = m.groups()
+        return ("" if mantissa is None else f"{mantissa}\u00d7") + "10" + exponent.translate(self._SUPERSCRIPT)
 
 
 def simulator_colours(names: Sequence[str]) -> dict[str, Any]:
@@ -100,6 +118,8 @@ def _plots(comparison: Comparison, scenario: str, results: list[PairResult], fol
             curve[curve == 0.0] = np.nan  # exactly 0 has no place on a log axis: a gap, said beside the plot
             ax.semilogy(t, curve, color=colours[name], lw=1.4, zorder=3)
         ax.set_yscale("log")
+        ax.yaxis.set_major_formatter(PowerFormatter())
+        ax.yaxis.set_minor_formatter(PowerFormatter(labelOnlyBase=False))
         ax.set_ylabel(label)
         ax.grid(alpha=0.3, which="both")
         notes = []
