@@ -159,3 +159,15 @@ def test_an_interrupt_leaves_the_previous_report_and_no_worker(env, tmp_path, si
             time.sleep(0.1)
         assert not Path(f"/proc/{pid}").exists() or "zombie" in Path(f"/proc/{pid}/status").read_text().lower()
     assert _tree(out) == before
+
+
+def test_a_script_without_a_main_guard_is_told_why_its_workers_cannot_start(tmp_path):
+    """A spawned worker imports the calling script again; without `if __name__ == "__main__":` it cannot start.
+    That is said in one error naming the guard, not a BrokenPipeError, nor every pair failed."""
+    script = tmp_path / "unguarded.py"
+    script.write_text("from unicycle_xval.core.params import DEFAULT\nfrom unicycle_xval.judge.compare import compare\n"
+                      "compare(['small-angle-5deg'], ['lagrange', 'paper'], params=DEFAULT, jobs=2)\n")
+    proc = subprocess.run([sys.executable, str(script)], capture_output=True, text=True, cwd=tmp_path, timeout=120)
+    last = proc.stderr.strip().splitlines()[-1]
+    assert proc.returncode == 1 and last.startswith("RuntimeError: a worker process exited as it started"), last
+    assert 'if __name__ == "__main__":' in last and "BrokenPipeError" not in proc.stderr

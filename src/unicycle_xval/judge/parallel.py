@@ -5,7 +5,9 @@ each running one :class:`~unicycle_xval.judge.pairs.PairTask` at a time with its
 for each run, exactly as the serial path does: the results are the same bit for bit whatever ``jobs`` is, and come
 back in the tasks' order. A worker that dies (a signal, ``abort()``, out of memory) or runs a pair past
 ``timeout`` seconds is replaced, and that pair is ``failed`` with the cause ``engine-failed`` and why. On Ctrl-C or
-SIGTERM (a ``KeyboardInterrupt`` here) every worker is killed before the interrupt goes on.
+SIGTERM (a ``KeyboardInterrupt`` here) every worker is killed before the interrupt goes on. A worker that exits
+before its loop begins (it never says :data:`READY`: a calling script without an ``if __name__ == "__main__":``
+guard, which the spawned process imports again) raises a RuntimeError that says so: no pair could run anywhere.
 """
 
 from __future__ import annotations
@@ -23,6 +25,8 @@ from .results import PairResult
 
 #: How long the parent waits for any worker's message before it looks at the clock again [s].
 POLL_S = 0.2
+#: A worker's first message: it has started (a process that dies before it is one that could not start).
+READY = "ready"
 
 
 def _worker(conn: Connection) -> None:
@@ -31,6 +35,7 @@ def _worker(conn: Connection) -> None:
 
     runner = None
     try:
+        conn.send(READY)
         while True:
             task = conn.recv()
             if task is None:
@@ -72,10 +77,27 @@ class _Worker:
         child.close()
         self.task = None
         self.started = 0.0
+        self.ready = False  # its READY received
 
     def give(self, task) -> None:
         self.task, self.started = task, time.monotonic()
-        self.conn.send(task)
+        try:
+            self.conn.send(task)
+            return
+        except OSError as exc:  # BrokenPipeError: the process is gone before it took this task
+            error = exc
+        self.process.join(timeout=10)
+        self.not_started()  # (outside the handler: the one error said, not the broken pipe under it)
+        raise error
+
+    def not_started(self) -> None:
+        """Raise if the process died before its loop began (it never said READY): no pair can run there."""
+        if not self.ready:
+            raise RuntimeError(
+                f"a worker process exited as it started (exit code {self.process.exitcode}), before it took a "
+                "pair: with jobs > 1 the pairs run on spawned processes, which import the calling script again, "
+                "so a script that runs the comparison must do so under `if __name__ == \"__main__\":` (Python's "
+                "multiprocessing, \"safe importing of main module\"); or use jobs=1")
 
     def kill(self) -> None:
         if self.process.is_alive():
@@ -146,12 +168,21 @@ def run_pairs(tasks: Iterable, *, jobs: int, timeout: float | None = None,
                         result = w.conn.recv()
                     except (EOFError, OSError):
                         result = None
+                    if result == READY:
+                        w.ready = True
+                        continue
                     if result is not None:
                         task, w.task = w.task, None
                         done(task, result)
                         continue
                 if not w.process.is_alive() or w.process.sentinel in ready and w.conn not in ready:
                     w.process.join(timeout=1)
+                    try:
+                        if not w.ready and w.conn.poll(0):  # its READY still unread: it did start
+                            w.ready = w.conn.recv() == READY
+                    except (EOFError, OSError):
+                        pass
+                    w.not_started()
                     task, w.task = w.task, None
                     w.kill()
                     workers.remove(w)
