@@ -116,20 +116,12 @@ def test_sweep_script_writes_table_and_heatmap(tmp_path):
     assert (tmp_path / "heatmap.png").stat().st_size > 10_000
 
 
-@pytest.mark.parametrize("args, message", [
-    (["--axis", "gain=1:2:3"], "sweep axis 'gain'"),
-    (["--axis", "Kp=1:2"], "--axis Kp: expected START:STOP:COUNT"),
-    (["--phi0-deg=0:1:0"], "--phi0-deg: COUNT must be >= 1"),
-    (["--axis", "plant.mf=-5:5:3"], "plant.mf: must be > 0"),
-    (["--simulator", "gazebo"], "unknown simulator 'gazebo'"),
-    (["--workers", "0"], "--workers: must be >= 1"),
-    (["--axis", "Iw=0.1:0.35:2", "--axis", "mw=5:9:2"], "plant.Iw: 0.35 kg m^2 exceeds mw*rw^2"),  # inside the grid
-    (["--duration", "inf"], "--duration: must be a finite number of seconds > 0"),
-    (["--simulator", "mujoco", "--axis", "rate_hz=300:300:1"], "does not divide the control interval"),
-])
-def test_sweep_bad_input(tmp_path, args, message):
-    proc = subprocess.run([sys.executable, str(SCRIPT), *args, "--out", str(tmp_path / "o")], capture_output=True,
-                          text=True, timeout=60)
+def test_sweep_bad_input(tmp_path):
+    """The script itself, in a process of its own: a bad value inside the grid is one line on stderr, exit 2
+    (the other bad inputs in process, below)."""
+    proc = subprocess.run([sys.executable, str(SCRIPT), "--axis", "Iw=0.1:0.35:2", "--axis", "mw=5:9:2", "--out",
+                           str(tmp_path / "o")], capture_output=True, text=True, timeout=60)
+    message = "plant.Iw: 0.35 kg m^2 exceeds mw*rw^2"
     assert proc.returncode == 2 and message in proc.stderr and proc.stderr.count("\n") == 1, proc.stderr
 
 
@@ -147,6 +139,14 @@ def test_a_row_does_not_depend_on_the_points_before_it():
 
 
 @pytest.mark.parametrize("args, message", [
+    (["--axis", "gain=1:2:3"], "sweep axis 'gain'"),
+    (["--axis", "Kp=1:2"], "--axis Kp: expected START:STOP:COUNT"),
+    (["--phi0-deg=0:1:0"], "--phi0-deg: COUNT must be >= 1"),
+    (["--axis", "plant.mf=-5:5:3"], "plant.mf: must be > 0"),
+    (["--simulator", "gazebo"], "unknown simulator 'gazebo'"),
+    (["--workers", "0"], "--workers: must be >= 1"),
+    (["--duration", "inf"], "--duration: must be a finite number of seconds > 0"),
+    (["--simulator", "mujoco", "--axis", "rate_hz=300:300:1"], "does not divide the control interval"),
     (["--axis", "Kp"], "--axis: expected KEY=START:STOP:COUNT, got 'Kp'"),
     (["--random", "0"], "--random: must be >= 1, got 0"),
     (["--scenario", "fig99"], "--scenario: unknown scenario 'fig99'"),
