@@ -69,6 +69,13 @@ BUGS: tuple[Bug, ...] = (
     Bug("ablation-inert-iterations", "Pymunk's solver iterations declared not read on the clamped rig",
         "src/unicycle_xval/engines/pymunk.py", 'return dict.fromkeys(("collision-slop", "shape-friction"),',
         'return dict.fromkeys(("collision-slop", "shape-friction", "iterations"),', ("tests/test_ablation.py",)),
+    Bug("ablation-inert-drake-approximation", "Drake's lagged contact approximation declared to change nothing with "
+        "a tyre contact", "src/unicycle_xval/engines/drake.py", '        inert = {"sampled-output-ports":',
+        '        inert = {"discrete-contact-approximation": "a mutant", "sampled-output-ports":',
+        ("tests/test_ablation.py",)),
+    Bug("claims-own-runs-when-short", "the delay, IMU and cogging claims' own runs made in a shortened run",
+        "src/unicycle_xval/studies/claims/common.py", "    if ran < full:", "    if ran < 0:",
+        ("tests/test_claims.py",)),
     Bug("identify-intervals-2x", "identify's intervals twice as wide", "src/unicycle_xval/studies/identify/fit.py",
         "else tq * math.sqrt(max(var, 0.0)) * u.scale", "else 2 * tq * math.sqrt(max(var, 0.0)) * u.scale",
         ("tests/test_identify.py",)),
