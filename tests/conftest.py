@@ -12,9 +12,13 @@ its group.
 
 from __future__ import annotations
 
+import compileall
 import functools
+from pathlib import Path
 
 import pytest
+
+import unicycle_xval
 
 from unicycle_xval.core.loop import simulate
 from unicycle_xval.core.params import DEFAULT, Params
@@ -40,6 +44,16 @@ def run_cached(simulator: str, scenario: str, params: Params = DEFAULT) -> Traje
 @pytest.fixture(scope="session")
 def run():
     return run_cached
+
+
+def pytest_sessionstart(session):
+    """Compile the package to bytecode once, before any test (in the controller only). An editable install leaves
+    it uncompiled (pip compiles what it copies), and where PYTHONDONTWRITEBYTECODE is set, as on this project's
+    machines, every interpreter the suite starts (the workers of ``--jobs``, each command-line test's process)
+    would compile the modules it imports again: about a tenth of the subprocess tests' time. A read-only checkout
+    is left as it is."""
+    if not hasattr(session.config, "workerinput"):
+        compileall.compile_dir(Path(unicycle_xval.__file__).parent, quiet=2)
 
 
 def pytest_collection_modifyitems(config, items):
