@@ -208,36 +208,17 @@ def main() -> int:
                    help="split: only the default run's time accounted for; jacobians: only the Jacobians' cost; "
                    "harness: only the harness overhead; ablation: only the ablation's time")
     args = p.parse_args()
-    if args.only == "ablation":
-        r = ablation_time(args.workers)
-        _print_ablation(r)
-        out = Path(args.out)
-        out.parent.mkdir(parents=True, exist_ok=True)
-        out.write_text(json.dumps({"ablation": r, "versions": package_versions()}, indent=2) + "\n")
-        return 0
-    if args.only == "harness":
-        r = harness_overhead(args.repeats)
-        for name, h in r.items():
-            print(f"{'harness overhead, ' + name:52s} {h['ratio']:7.3f}x {'<= 1.10':>8s}   "
-                  f"({h['harness_s'] * 1e3:.0f} ms vs {h['bare_s'] * 1e3:.0f} ms; "
-                  f"fastest of each {h['best_ratio']:.3f}x)")
-        out = Path(args.out)
-        out.parent.mkdir(parents=True, exist_ok=True)
-        out.write_text(json.dumps({"harness_overhead": r, "versions": package_versions()}, indent=2) + "\n")
-        return 0
-    if args.only == "jacobians":
-        r = jacobian_costs()
-        _print_jacobians(r)
-        out = Path(args.out)
-        out.parent.mkdir(parents=True, exist_ok=True)
-        out.write_text(json.dumps({"jacobians": r, "versions": package_versions()}, indent=2) + "\n")
-        return 0
-    if args.only == "split":
-        r = default_run_split(args.workers)
-        _print_split(r)
-        out = Path(args.out)
-        out.parent.mkdir(parents=True, exist_ok=True)
-        out.write_text(json.dumps({"default_run_split": r, "versions": package_versions()}, indent=2) + "\n")
+    only = {  # --only NAME: (its key in --out, the benchmark, its printout)
+        "split": ("default_run_split", lambda: default_run_split(args.workers), _print_split),
+        "jacobians": ("jacobians", jacobian_costs, _print_jacobians),
+        "harness": ("harness_overhead", lambda: harness_overhead(args.repeats), _print_harness),
+        "ablation": ("ablation", lambda: ablation_time(args.workers), _print_ablation),
+    }
+    if args.only:
+        key, run, show = only[args.only]
+        r = run()
+        show(r)
+        _write(Path(args.out), {key: r, "versions": package_versions()})
         return 0
 
     results = {"machine": {"cpus": os.cpu_count(), "python": platform.python_version(),
@@ -262,10 +243,7 @@ def main() -> int:
     results["ablation"] = ablation_time(args.workers)
 
     print(f"\n{'figure':52s} {'ratio':>8s} {'target':>8s}")
-    for name, r in results["harness_overhead"].items():
-        print(f"{'harness overhead, ' + name:52s} {r['ratio']:7.3f}x {'<= 1.10':>8s}   "
-              f"({r['harness_s'] * 1e3:.0f} ms vs {r['bare_s'] * 1e3:.0f} ms; "
-              f"fastest of each {r['best_ratio']:.3f}x)")
+    _print_harness(results["harness_overhead"])
     r = results["reference_vs_mujoco"]
     print(f"{'analytic reference / mujoco (fig8-closed-loop-motor)':52s} {r['ratio']:7.3f}x {'<= 0.5':>8s}   "
           f"({r['lagrange_s'] * 1e3:.0f} ms vs {r['mujoco_s'] * 1e3:.0f} ms; error {r['lagrange_error_rad']:.1e} rad)")
@@ -281,11 +259,21 @@ def main() -> int:
     _print_split(results["default_run_split"])
     _print_jacobians(results["jacobians"])
     _print_ablation(results["ablation"])
-    out = Path(args.out)
+    _write(Path(args.out), results)
+    print(f"wrote {args.out}", file=sys.stderr)
+    return 0
+
+
+def _write(out: Path, results: dict[str, Any]) -> None:
     out.parent.mkdir(parents=True, exist_ok=True)
     out.write_text(json.dumps(results, indent=2) + "\n")
-    print(f"wrote {out}", file=sys.stderr)
-    return 0
+
+
+def _print_harness(r: dict[str, Any]) -> None:
+    for name, h in r.items():
+        print(f"{'harness overhead, ' + name:52s} {h['ratio']:7.3f}x {'<= 1.10':>8s}   "
+              f"({h['harness_s'] * 1e3:.0f} ms vs {h['bare_s'] * 1e3:.0f} ms; "
+              f"fastest of each {h['best_ratio']:.3f}x)")
 
 
 def jacobian_costs(states: int = 6) -> list[dict[str, Any]]:
