@@ -183,8 +183,12 @@ def test_a_bar_at_its_ceiling_says_the_step_is_too_coarse(monkeypatch):
     sc = dataclasses.replace(SCENARIOS["fig14-clamped-30deg"], duration_s=1.0)
     (r,) = compare([sc], ["pymunk"], params=DEFAULT, tolerances=tol).results
     assert r.verdict == "flagged" and r.causes == ["integration"]
-    assert "larger than its own step-refinement estimate allows (refine its step" in r.diagnosis
+    own = r.bars["max_abs_phi_err_deg"].parts["simulator"]
+    assert 3.0 * own > 1e-4  # the engine's own estimate, x its factor, past the ceiling: it says so
+    assert (f"as its own step-refinement estimate says: {own:.3g} deg on phi, which x3 is past the 0.0001 deg this "
+            "simulator may differ by at most, so its step is too coarse for this plant") in r.diagnosis
     assert "one interval from the reference's states is off by up to" in r.diagnosis
+    assert "wheel rolls" not in r.diagnosis  # the clamped rig holds it
 
 
 def test_a_soft_constraint_is_named_when_its_residual_is_large():
@@ -345,6 +349,12 @@ def _flagged(**metrics):
                  "simulator's turns by 0.0573 deg in all, beyond the 0.002 deg bar (a dry friction solved as a soft "
                  "constraint or a force-limited motor slides a little under any load). Known discrepancy: as "
                  "declared."),
+    ("capped", "X leaves its bar first, at t = 0.004 s. Max |dphi| = 0.5 deg (bar 0.002 deg), max |dx| = 4 mm (bar "
+               "0.05 mm). The terms of the equations of motion agree and the wheel rolls as the reference's: the "
+               "difference is the engine's integration, as its own step-refinement estimate says: 0.02 mm on x, which "
+               "x3 is past the 0.05 mm this simulator may differ by at most, so its step is too coarse for this plant "
+               "(refine it, and check its convergence order); one interval from the reference's states is off by up "
+               "to 2e-07 rad."),
     ("chaos", "X leaves its bar first, at t = 0.004 s. Max |dphi| = 0.5 deg (bar 0.002 deg), max |dx| = 4 mm (bar "
               "0.03 mm). The terms agree and one interval from the reference's states is off by only 2e-07 rad, but "
               "the trajectory amplifies a change of its start 3e+06-fold (shadow run): the difference is the "
@@ -373,5 +383,11 @@ def test_the_diagnosis_reads_as_written_here(case, expected):
         r, causes_, known = _flagged(max_hub_creep_rad=1e-3), ["stiction"], "as declared."
     elif case == "chaos":
         r, causes_ = _flagged(shadow_max_abs_phi_err_rad=3e-3), ["chaos"]
+    elif case == "capped":  # x's bar at its ceiling: 3 x (2e-5 + 0) + floor > 5e-5
+        from unicycle_xval.judge.tolerances import Bar
+
+        causes_ = ["integration"]
+        bars = {**bars, "max_abs_x_err_m": Bar("max_abs_x_err_m", 5e-5, "derived", {
+            "factor": 3.0, "simulator": 2e-5, "reference": 0.0, "floor": 1e-12, "ceiling": 5e-5})}
     text = explain(r, ref, sc, causes_, terms if case != "accel" else [], accel, events, bars, known)
     assert text == expected

@@ -316,9 +316,21 @@ def explain(result: PairResult, ref: Trajectory, scenario: Scenario, causes_: li
     if "integration" in causes_:
         step = m.get("max_step_phi_err_rad")
         extra = f"; one interval from the reference's states is off by up to {step:.3g} rad" if step is not None else ""
-        sentences.append("the terms of the equations of motion agree and the wheel rolls as the reference's: the "
-                         "difference is the engine's integration, larger than its own step-refinement estimate "
-                         "allows (refine its step, and check its convergence order)" + extra)
+        lead = ("the terms of the equations of motion agree" + ("" if scenario.clamped else
+                                                                " and the wheel rolls as the reference's")
+                + ": the difference is the engine's integration")
+        capped = [b for b in bars.values() if b.source == "derived" and b.key in m and m[b.key] > b.bound
+                  and b.parts.get("factor", 0.0) * b.parts.get("simulator", 0.0) >= b.parts.get("ceiling", math.inf)]
+        if capped:  # its own estimate, times the factor, is past the most this simulator may differ by
+            b = capped[0]
+            unit, scale = ("mm", 1e3) if b.key == "max_abs_x_err_m" else ("deg", 1.0)
+            sentences.append(f"{lead}, as its own step-refinement estimate says: {b.parts['simulator'] * scale:.3g} "
+                             f"{unit} on {BY_KEY[b.key].quantity}, which x{b.parts['factor']:g} is past the "
+                             f"{b.parts['ceiling'] * scale:.3g} {unit} this simulator may differ by at most, so its "
+                             "step is too coarse for this plant (refine it, and check its convergence order)" + extra)
+        else:
+            sentences.append(f"{lead}, larger than its own step-refinement estimate allows (refine its step, and "
+                             "check its convergence order)" + extra)
     if "chaos" in causes_:
         amp = m["shadow_max_abs_phi_err_rad"] / SHADOW_RAD
         sentences.append(f"the terms agree and one interval from the reference's states is off by only "
