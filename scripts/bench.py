@@ -171,9 +171,9 @@ def ablation_time(jobs: int) -> dict[str, Any]:
     result = ablation.run(names, DEFAULT, jobs=jobs)
     total = time.perf_counter() - t0
     work = result.work
-    floor = (work["run_s"] + work["estimate_s"]) / max(1, jobs)
+    floor = (work.get("run_s", 0.0) + work.get("estimate_s", 0.0)) / max(1, jobs)  # (a failed pair has no timing)
     return {"jobs": jobs, "whole_run_s": total, "rows": len(result.rows), "floor_with_estimates_s": floor,
-            "ratio_with_estimates": total / floor, "work": work}
+            "ratio_with_estimates": total / floor if floor > 0 else float("nan"), "work": work}
 
 
 def _print_ablation(r: dict[str, Any]) -> None:

@@ -185,8 +185,8 @@ def test_a_bar_at_its_ceiling_says_the_step_is_too_coarse(monkeypatch):
     assert r.verdict == "flagged" and r.causes == ["integration"]
     own = r.bars["max_abs_phi_err_deg"].parts["simulator"]
     assert 3.0 * own > 1e-4  # the engine's own estimate, x its factor, past the ceiling: it says so
-    assert (f"as its own step-refinement estimate says: {own:.3g} deg on phi, which x3 is past the 0.0001 deg this "
-            "simulator may differ by at most, so its step is too coarse for this plant") in r.diagnosis
+    assert (f"as its own step-refinement estimate says: {own:.3g} deg on phi, which x3 reaches past the 0.0001 deg "
+            "this simulator may differ by at most, so its step is too coarse for this plant") in r.diagnosis
     assert "one interval from the reference's states is off by up to" in r.diagnosis
     assert "wheel rolls" not in r.diagnosis  # the clamped rig holds it
 
@@ -352,9 +352,9 @@ def _flagged(**metrics):
     ("capped", "X leaves its bar first, at t = 0.004 s. Max |dphi| = 0.5 deg (bar 0.002 deg), max |dx| = 4 mm (bar "
                "0.05 mm). The terms of the equations of motion agree and the wheel rolls as the reference's: the "
                "difference is the engine's integration, as its own step-refinement estimate says: 0.02 mm on x, which "
-               "x3 is past the 0.05 mm this simulator may differ by at most, so its step is too coarse for this plant "
-               "(refine it, and check its convergence order); one interval from the reference's states is off by up "
-               "to 2e-07 rad."),
+               "x3 reaches past the 0.05 mm this simulator may differ by at most, so its step is too coarse for this "
+               "plant (refine it, and check its convergence order); one interval from the reference's states is off "
+               "by up to 2e-07 rad."),
     ("chaos", "X leaves its bar first, at t = 0.004 s. Max |dphi| = 0.5 deg (bar 0.002 deg), max |dx| = 4 mm (bar "
               "0.03 mm). The terms agree and one interval from the reference's states is off by only 2e-07 rad, but "
               "the trajectory amplifies a change of its start 3e+06-fold (shadow run): the difference is the "

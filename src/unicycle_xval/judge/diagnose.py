@@ -325,7 +325,7 @@ def explain(result: PairResult, ref: Trajectory, scenario: Scenario, causes_: li
             b = capped[0]
             unit, scale = ("mm", 1e3) if b.key == "max_abs_x_err_m" else ("deg", 1.0)
             sentences.append(f"{lead}, as its own step-refinement estimate says: {b.parts['simulator'] * scale:.3g} "
-                             f"{unit} on {BY_KEY[b.key].quantity}, which x{b.parts['factor']:g} is past the "
+                             f"{unit} on {BY_KEY[b.key].quantity}, which x{b.parts['factor']:g} reaches past the "
                              f"{b.parts['ceiling'] * scale:.3g} {unit} this simulator may differ by at most, so its "
                              "step is too coarse for this plant (refine it, and check its convergence order)" + extra)
         else:

@@ -6,8 +6,9 @@ for each run, exactly as the serial path does: the results are the same bit for 
 back in the tasks' order. A worker that dies (a signal, ``abort()``, out of memory) or runs a pair past
 ``timeout`` seconds is replaced, and that pair is ``failed`` with the cause ``engine-failed`` and why. On Ctrl-C or
 SIGTERM (a ``KeyboardInterrupt`` here) every worker is killed before the interrupt goes on. A worker that exits
-before its loop begins (it never says :data:`READY`: a calling script without an ``if __name__ == "__main__":``
-guard, which the spawned process imports again) raises a RuntimeError that says so: no pair could run anywhere.
+with an error before its loop begins (it never says :data:`READY`: e.g. a calling script without an ``if __name__
+== "__main__":`` guard, which the spawned process imports again) raises a RuntimeError that says so: no pair could
+run anywhere.
 """
 
 from __future__ import annotations
@@ -84,18 +85,21 @@ class _Worker:
         try:
             self.conn.send(task)
             return
-        except OSError as exc:  # BrokenPipeError: the process is gone before it took this task
-            error = exc
+        except OSError:  # BrokenPipeError: the process is gone before it took this task
+            pass
         self.process.join(timeout=10)
         self.not_started()  # (outside the handler: the one error said, not the broken pipe under it)
-        raise error
+        # otherwise it died idle (killed from outside): the loop sees it dead and fails this task with why
 
     def not_started(self) -> None:
-        """Raise if the process died before its loop began (it never said READY): no pair can run there."""
-        if not self.ready:
+        """Raise if the process exited with an error before its loop began (it never said READY): its start
+        itself failed, so no pair can run on any worker. (Killed by a signal as it started, it is a pair's
+        worker dying: that pair fails, and the run goes on.)"""
+        code = self.process.exitcode
+        if not self.ready and code is not None and code > 0:
             raise RuntimeError(
-                f"a worker process exited as it started (exit code {self.process.exitcode}), before it took a "
-                "pair: with jobs > 1 the pairs run on spawned processes, which import the calling script again, "
+                f"a worker process exited as it started (exit code {code}), before it took a pair (its error is "
+                "above): with jobs > 1 the pairs run on spawned processes, which import the calling script again, "
                 "so a script that runs the comparison must do so under `if __name__ == \"__main__\":` (Python's "
                 "multiprocessing, \"safe importing of main module\"); or use jobs=1")
 
