@@ -57,13 +57,6 @@ def _distributed():
     return require("distributed", why="the Dask executor of the sweeps")
 
 
-def test_dask_cluster_gives_identical_rows(serial_rows):
-    distributed = _distributed()
-    with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None) as cluster, \
-            distributed.Client(cluster) as client:
-        assert _same(run_sweep(CONFIG, POINTS, executor=client.get_executor()), serial_rows)
-
-
 def test_a_real_dask_cluster_of_separate_processes_gives_identical_rows(serial_rows, tmp_path):
     """`dask scheduler` and a `dask worker` process started as a user would (docs/analyses.md, "Sweeps"), then
     `sweep.py --executor dask --scheduler tcp://...`: the rows equal the serial ones (run in this process)."""
@@ -161,7 +154,8 @@ def test_sweep_bad_input_in_process(tmp_path, capsys, args, message):
 
 @pytest.mark.parametrize("executor", ["process", "dask"])
 def test_a_random_sample_on_each_executor_equals_the_serial_one(tmp_path, capsys, executor):
-    """The command line's own executors (a local process pool, a local Dask cluster) and --random."""
+    """The command line's own executors (a local process pool; a local Dask cluster, the one a library user makes
+    too: LocalCluster of processes, Client.get_executor()) and --random."""
     from unicycle_xval.cli.sweep import main
 
     if executor == "dask":
